@@ -57,9 +57,14 @@ def _key(bound: Fraction | None) -> float:
     return -np.inf if bound is None else float(bound)
 
 
-def _split(lo: np.ndarray, hi: np.ndarray, scale: np.ndarray):
-    """Bisect along the widest coordinate relative to `scale`."""
-    k = int(np.argmax((hi - lo) / scale))
+def _split(lo: np.ndarray, hi: np.ndarray, scale: np.ndarray, hint: int | None = None):
+    """Bisect along the widest coordinate relative to `scale`, or along `hint` (the
+    coordinate the evaluator blames for the width) unless that side is already 8 times
+    narrower than the widest (so that no cell grows needle-thin)."""
+    rel = (hi - lo) / scale
+    k = int(np.argmax(rel))
+    if hint is not None and 0 <= hint < rel.size and rel[hint] * 8 >= rel[k] > 0:
+        k = int(hint)
     mid = (lo[k] + hi[k]) / 2
     hi1, lo2 = hi.copy(), lo.copy()
     hi1[k] = lo2[k] = mid
@@ -107,26 +112,31 @@ def min_rate_over_box(cell_eval: CellEval, lower, upper, *, tol: float = 0.02,
     heap, n_evals, count = [], 0, 0
     sampled, worst = np.inf, (lower + upper) / 2
 
+    hint_of = getattr(cell_eval, "split_hint", None)
+
     def push(lo, hi):
         nonlocal n_evals, sampled, worst, count
         b, s, p = cell_eval(lo, hi)
+        hint = hint_of() if hint_of is not None else None
         n_evals += 1
-        if s < sampled or not np.isfinite(sampled):
+        # a point where the float graph is not finite (e.g. underflow to 0/0) is no
+        # evidence; it must not end the refinement as if the rate were -inf there
+        if np.isfinite(s) and (s < sampled or not np.isfinite(sampled)):
             sampled, worst = s, np.asarray(p, float)
         count += 1
-        heapq.heappush(heap, (_key(b), count, b, lo, hi))
+        heapq.heappush(heap, (_key(b), count, b, lo, hi, hint))
 
     for lo, hi in cells:
         push(lo, hi)
     exhausted = False
     while True:
-        kb, _, b, lo, hi = heap[0]
+        kb, _, b, lo, hi, hint = heap[0]
         if progress is not None and (n_evals % 16 < 2 or n_evals < 4):
             progress(n_evals, budget, f"{len(heap)} cells, bound {kb:.6g}, sampled {sampled:.6g}")
         if b is not None:
             if target is not None and b >= Fraction(target):
                 break
-            if sampled - kb <= tol * abs(sampled) + 1e-12:
+            if np.isfinite(sampled) and sampled - kb <= tol * abs(sampled) + 1e-12:
                 break
         if n_evals + 2 > budget:
             exhausted = True
@@ -135,7 +145,7 @@ def min_rate_over_box(cell_eval: CellEval, lower, upper, *, tol: float = 0.02,
             exhausted = True
             break
         heapq.heappop(heap)
-        for c in _split(lo, hi, scale):
+        for c in _split(lo, hi, scale, hint):
             push(*c)
     # the heap is ordered by float keys; the reported bound is the EXACT minimum
     bounds = [e[2] for e in heap]

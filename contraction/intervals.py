@@ -701,9 +701,11 @@ class MeanValueFunction:
     def __call__(self, args, centre_args):
         """args: cell intervals; centre_args: the same with the box part at a point."""
         nat = self.natural(args)
+        self.spread = None
         if not self.use_mv:
             return nat
         g = self.grad(args)
+        self.spread = _spread(g, [isub(args[k], centre_args[k]) for k in range(self.nz)])
         at_c = self.natural(centre_args)
         dz = [isub(args[k], centre_args[k]) for k in range(self.nz)]
         if self.use_taylor:
@@ -728,6 +730,22 @@ class MeanValueFunction:
                         e = _intersect(e, tay)
                 out[i][j] = e
         return out
+
+
+def _spread(g, dz) -> list[float]:
+    """How much of the mean-value width each cell coordinate causes, shape (nz,):
+    ``sum_rows |dg/dz_k| |dz_k|`` in floats (a splitting hint, not a bound)."""
+    out = [0.0] * len(dz)
+    for k, d in enumerate(dz):
+        w = max(abs(float(d[0])), abs(float(d[1])))
+        if w == 0.0:
+            continue
+        tot = 0.0
+        for row in g:
+            lo, hi = float(row[k][0]), float(row[k][1])
+            tot += max(abs(lo), abs(hi))
+        out[k] = tot * w if math.isfinite(tot) else math.inf
+    return out
 
 
 def _intersect(a: Interval, b: Interval) -> Interval:

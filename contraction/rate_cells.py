@@ -109,7 +109,14 @@ class _Base:
 
     def _enclose(self, lo, hi):
         c = (np.asarray(lo, float) + np.asarray(hi, float)) / 2
-        return self.ifun(self._args(lo, hi), self._args(c, c))
+        out = self.ifun(self._args(lo, hi), self._args(c, c))
+        spread = getattr(self.ifun, "spread", None)
+        self.last_split = int(np.argmax(spread)) if spread and max(spread) > 0 else None
+        return out
+
+    def split_hint(self):
+        """Coordinate that caused most of the last cell's enclosure width, or None."""
+        return getattr(self, "last_split", None)
 
     def _fixed(self):
         return [self.param] if self.param is not None else []
@@ -128,6 +135,36 @@ class _Base:
         t = p[self.n] if self.time_varying else 0.0
         extra = [np.array(self.const, float)] if self.param is not None else []
         return [x] + ([t] if self.time_varying else []) + extra
+
+
+def _balanced(s_iv, m_iv):
+    """The pencil (S, M) under the congruence D^-1 . D^-1, D a power-of-two diagonal
+    with D_ii^2 close to M_ii.
+
+    Congruence keeps the generalized eigenvalues and every definiteness fact, and a
+    power of two scales an arb endpoint exactly; but the midpoint-radius bounds below
+    are not scale invariant, and without it a metric with cond 1e9 (a cascade with a
+    strong coupling) has its rate swamped by the radii of its large rows.
+    """
+    n = len(m_iv)
+    d = []
+    for i in range(n):
+        mid = (float(m_iv[i][i][0]) + float(m_iv[i][i][1])) / 2
+        d.append(int(round(np.log2(mid) / 2)) if np.isfinite(mid) and mid > 0 else 0)
+    if not any(d):
+        return s_iv, m_iv
+
+    def scaled(q):
+        out = []
+        for i in range(n):
+            row = []
+            for j in range(n):
+                k = arb(2) ** (-(d[i] + d[j]))
+                row.append((q[i][j][0] * k, q[i][j][1] * k))
+            out.append(row)
+        return out
+
+    return scaled(s_iv), scaled(m_iv)
 
 
 class ContractionRate(_Base):
@@ -226,6 +263,7 @@ class ContractionRate(_Base):
 
     def _bound(self, s_iv, m_iv) -> Fraction | None:
         n = self.n
+        s_iv, m_iv = _balanced(s_iv, m_iv)
         f = np.array([[[float(a), float(b)] for a, b in row] for row in s_iv + m_iv])
         if not np.all(np.isfinite(f)):
             return None

@@ -60,6 +60,31 @@ def gaussian_features(s: ca.SX, c: np.ndarray, h: np.ndarray) -> ca.SX:
     return s * e / ca.sum1(e)
 
 
+def gaussian_features_unshifted(s: ca.SX, c: np.ndarray, h: np.ndarray) -> ca.SX:
+    """`gaussian_features` without the max shift, shape (N, 1): the same real function.
+
+    For interval proofs (`dmp.compose.build(..., form="interval")`). The shift is a
+    nonsmooth function of s whose derivative cancels only algebraically, which
+    interval arithmetic cannot see: the Jacobian of the shifted graph encloses to
+    NaN where two exponents tie. Arb balls do not underflow, so no shift is needed
+    there; in double precision this form underflows (0/0) for s far below every
+    centre, which only removes such points from the solver's samples.
+    """
+    e = ca.exp(-ca.DM(h) * (s - ca.DM(c)) ** 2)
+    return s * e / ca.sum1(e)
+
+
+def von_mises_features_of_angle(phi: ca.SX, c: np.ndarray, h: np.ndarray) -> ca.SX:
+    """`von_mises_features` as a function of the phase angle phi itself, shape (N, 1).
+
+    The same values as at any state ``(r cos phi, r sin phi)``: the features do not
+    depend on r. Used where the phase is a clock (`dmp.compose.build(...,
+    form="interval")`).
+    """
+    e = ca.exp(ca.DM(h) * (ca.cos(phi - ca.DM(c)) - 1.0))
+    return e / ca.sum1(e)
+
+
 def von_mises_features(x1: ca.SX, x2: ca.SX, c: np.ndarray, h: np.ndarray) -> ca.SX:
     """Rhythmic features ``psi_i(phi) / sum_j psi_j(phi)``, shape (N, 1).
 

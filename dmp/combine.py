@@ -124,9 +124,9 @@ class Modulated:
         """Apply the spatial modulation to positions, y of shape (..., n)."""
         return self.scale * np.asarray(y) @ self.rotation.T + self.offset
 
-    def input(self, phase: ca.SX) -> ca.SX:
+    def input(self, phase: ca.SX, form: str = "rollout") -> ca.SX:
         """Modulated input ``a R p(phase) + alpha_z beta_z b``, shape (n, 1)."""
-        p = self.primitive.input(phase)
+        p = self.primitive.input(phase, form)
         ab = self.primitive.alpha_z * self.primitive.beta_z
         return self.scale * ca.mtimes(ca.DM(self.rotation), p) + ab * ca.DM(self.offset)
 

@@ -87,8 +87,19 @@ def transformation_tau(node, tau_demo: float) -> float:
     return tau_demo * scales.pop() if len(scales) == 1 else tau_demo
 
 
-def build(node) -> DMPSystem:
-    """Build the composed system of a node tree (a single `Modulated` is a tree too)."""
+def build(node, form: str = "rollout") -> DMPSystem:
+    """Build the composed system of a node tree (a single `Modulated` is a tree too).
+
+    form "rollout" is the system that is rolled out and certified by composition.
+    form "interval" is the same motion written for a monolithic interval proof
+    (`dmp.crosscheck`): features without the max shift, and each oscillator in polar
+    coordinates, its radius r a state (``dr/dt = r (gamma^2 - r^2)``, as in
+    `dmp.structure.hopf_polar`) and its angle the clock ``phi0 + t/(tau k)`` (the
+    forcing depends on the angle only). That system is time-varying when a rhythmic
+    leaf is present.
+    """
+    if form not in ("rollout", "interval"):
+        raise ValueError(f"unknown form {form!r}")
     alpha_z, beta_z, tau_demo = shared_constants(node)
     tau = transformation_tau(node, tau_demo)
     n = node.n_dims
@@ -96,47 +107,58 @@ def build(node) -> DMPSystem:
     y, z = ca.SX.sym("y", n), ca.SX.sym("z", n)
     names = [f"y{i + 1}" for i in range(n)] + [f"z{i + 1}" for i in range(n)]
     blocks = {"y": slice(0, n), "z": slice(n, 2 * n)}
-    ctx = _Context(t, names, blocks, 2 * n)
+    ctx = _Context(t, names, blocks, 2 * n, form)
     u = _input(node, ctx, start=0.0)
     x = ca.vertcat(y, z, *ctx.phases)
     f = ca.vertcat(z / tau, (-alpha_z * beta_z * y - alpha_z * z + u) / tau, *ctx.rates)
     y0, z0 = _initial(node, tau, 1.0, 0.0)
     x0 = np.concatenate([y0, z0, *ctx.phase0])
     info = {"kind": "dmp-composition", "n_dims": n, "tau": tau, "alpha_z": alpha_z,
-            "beta_z": beta_z, "leaves": [lf[0] for lf in ctx.leaves]}
+            "beta_z": beta_z, "leaves": [lf[0] for lf in ctx.leaves], "form": form}
     system = System(x=x, f=f, t=t, names=tuple(names), blocks=blocks, info=info)
     return DMPSystem(system, x0, n, tau, alpha_z, beta_z, ctx.leaves)
 
 
 class _Context:
-    def __init__(self, t, names, blocks, start):
+    def __init__(self, t, names, blocks, start, form="rollout"):
         self.t, self.names, self.blocks, self.next = t, names, blocks, start
         self.phases, self.rates, self.phase0, self.leaves = [], [], [], []
+        self.form = form
 
     def new_phase(self, leaf: Modulated, start: float):
+        """The leaf's canonical state; returns what its features are evaluated at."""
         prim = leaf.primitive
         label = f"{len(self.leaves)}:{prim.name or prim.kind}"
-        k = prim.n_phase
+        polar = self.form == "interval" and prim.kind == "rhythmic"
+        k = 1 if polar else prim.n_phase
         sym = ca.SX.sym(f"phase{len(self.leaves)}", k)
         delayed = start > 0.0 and prim.kind == "discrete"
         started = ca.if_else(self.t >= start, 1.0, 0.0) if delayed else 1.0
+        x0 = prim.phase_start(max(start, 0.0), leaf.time_scale)
         self.phases.append(sym)
-        self.rates.append(prim.phase_rate(sym, leaf.time_scale, started=started))
-        self.phase0.append(prim.phase_start(max(start, 0.0), leaf.time_scale))
+        if polar:
+            tau_k = prim.tau * leaf.time_scale
+            self.rates.append(sym * (prim.gamma**2 - sym**2))
+            self.phase0.append(np.array([prim.gamma]))
+            feature_at = math.atan2(x0[1], x0[0]) + self.t / tau_k
+        else:
+            self.rates.append(prim.phase_rate(sym, leaf.time_scale, started=started))
+            self.phase0.append(x0)
+            feature_at = sym
         sl = slice(self.next, self.next + k)
-        suffix = ["s"] if k == 1 else ["x1", "x2"]
+        suffix = ["r"] if polar else ["s"] if k == 1 else ["x1", "x2"]
         self.names.extend(f"{label}.{sfx}" for sfx in suffix)
         self.blocks[label] = sl
         self.leaves.append((label, leaf, sl, start))
         self.next += k
-        return sym
+        return feature_at
 
 
 def _input(node, ctx: _Context, start: float) -> ca.SX:
     """Summed input of `node` whose parent starts at absolute time `start`."""
     start = start + node.t_offset
     if isinstance(node, Modulated):
-        return node.input(ctx.new_phase(node, start))
+        return node.input(ctx.new_phase(node, start), ctx.form)
     if isinstance(node, Parallel):
         return sum((w * _input(nd, ctx, start) for nd, w in zip(node.nodes, node.weights,
                                                                  strict=True)),

@@ -99,21 +99,32 @@ class Primitive:
         phi = -delay / (self.tau * time_scale)
         return self.gamma * np.array([np.cos(phi), np.sin(phi)])
 
-    def features(self, phase: ca.SX) -> ca.SX:
-        """Normalised basis features at the canonical state, shape (N, 1)."""
+    def features(self, phase: ca.SX, form: str = "rollout") -> ca.SX:
+        """Normalised basis features at the canonical state, shape (N, 1).
+
+        form "rollout": the numerically safe graph that is rolled out. "interval": the
+        same real function in a graph fit for interval proofs: a discrete phase
+        without the max shift, a rhythmic phase given as its angle (1 entry).
+        """
+        if form not in ("rollout", "interval"):
+            raise ValueError(f"unknown feature form {form!r}")
         if self.kind == "discrete":
             c, h = basis.gaussian_centres(self.n_basis, self.alpha_s)
+            if form == "interval":
+                return basis.gaussian_features_unshifted(phase[0], c, h)
             return basis.gaussian_features(phase[0], c, h)
         c, h = basis.von_mises_centres(self.n_basis)
+        if form == "interval":
+            return basis.von_mises_features_of_angle(phase[0], c, h)
         return basis.von_mises_features(phase[0], phase[1], c, h)
 
-    def forcing(self, phase: ca.SX) -> ca.SX:
+    def forcing(self, phase: ca.SX, form: str = "rollout") -> ca.SX:
         """Forcing term F(phase) = W^T features, shape (n, 1) (S = I)."""
-        return ca.mtimes(ca.DM(self.weights).T, self.features(phase))
+        return ca.mtimes(ca.DM(self.weights).T, self.features(phase, form))
 
-    def input(self, phase: ca.SX) -> ca.SX:
+    def input(self, phase: ca.SX, form: str = "rollout") -> ca.SX:
         """Primitive input ``p = F + alpha_z beta_z g``, shape (n, 1)."""
-        return self.forcing(phase) + self.alpha_z * self.beta_z * ca.DM(self.goal)
+        return self.forcing(phase, form) + self.alpha_z * self.beta_z * ca.DM(self.goal)
 
     # --- modulation -------------------------------------------------------------------------
     def modulate(self, scale: float = 1.0, rotation=None, time_scale: float = 1.0,

@@ -1,0 +1,266 @@
+"""Monolithic cross-check: prove a small composition as ONE system, with the general verifier.
+
+`dmp.certify` proves a composition from its parts by the combination theorems. This
+module proves the same motion again without them: `contraction.verify` (LMI search,
+interval branch and bound, exact re-check) on the whole composed system, and compares.
+Agreement is evidence that the composition theorems and their bookkeeping are right;
+it is not part of any certificate.
+
+The system proven is `dmp.compose.build(node, form="interval")`: the same dynamics as
+the rolled-out graph, written for intervals (features without the max shift; each
+oscillator in polar coordinates, its radius a state and its angle a clock). What the
+proof covers:
+
+- (y, z): everything. The Jacobian does not depend on (y, z) (checked symbolically),
+  so a proof on the slice (y, z) = 0 holds at every (y, z).
+- discrete phases: s in [0, 1] (forward invariant).
+- oscillator radii: the annulus the composition proved (or the default one).
+- time: t in [0, t_end + P], with t_end the last window edge or delayed start and P
+  the common oscillator period (0 without oscillators). Past t_end every activation
+  and start switch is constant (windows are clamped smoothsteps), and the angle
+  clock repeats with period P, so this interval covers every t >= 0.
+
+Two oscillators of the same period keep their phase difference; the clock covers the
+phase pairs on that relation (the ones the motion visits), not the whole torus the
+composition's certificate covers. Oscillators of different periods are not supported.
+
+Agreement means, all of: the composition's own block metric proves the composed rate
+on the whole system (re-proven here by intervals, without the theorems); the general
+verifier, searching its own metric, proves contraction of the whole system; and the
+composed rate is at most the sampled spectral bound ``min_x -max Re eig J(x)``, which
+no constant metric can beat (a composition claiming more would be wrong).
+
+Tightness is reported next to it: the composition claims ``rate_fraction`` times its
+slowest part's rate, and no metric of the whole beats that part, so a monolithic rate
+above ``composed / rate_fraction`` (plus a tolerance) means a part's certificate is
+conservative. It is, for oscillators: the composition needs a constant Cartesian
+metric, and the oscillator's transverse rate in the identity metric on the annulus is
+below the radial rate the polar clock form sees (docs/certify.md, "Cross-check").
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import casadi as ca
+import numpy as np
+
+from contraction.certificate import Certificate
+from contraction.fixed_metric import certify_fixed_metric
+from contraction.region import Box
+from dmp.combine import Modulated, Sequence
+from dmp.compose import build
+from dmp.options import Options
+
+
+@dataclass
+class CrossCheck:
+    """Outcome of `monolithic_crosscheck`.
+
+    agrees : the composed metric, the monolithic search and the spectral bound all
+        confirm the composed rate (see module)
+    tight : the monolithic rate is at most composed / rate_fraction (+ tolerance)
+    composed : the composition's certificate (`dmp.certify.certify`)
+    monolithic : the general verifier's certificate on the whole system (or None)
+    spectral_bound : sampled ``min_x -max Re eig J(x)`` (evidence, float)
+    reason : why not, when it does not agree
+    seconds : wall time of the monolithic proof
+    covers : what the monolithic proof's region means for the motion
+    """
+
+    agrees: bool
+    composed: Certificate
+    monolithic: Certificate | None
+    spectral_bound: float | None
+    reason: str = ""
+    seconds: float = 0.0
+    covers: list = field(default_factory=list)
+    composed_metric_rate: Fraction | None = None
+    tight: bool = False
+
+    @property
+    def ratio(self) -> float | None:
+        """Monolithic rate over composed rate."""
+        ok = self.monolithic is not None and self.monolithic.certified and self.composed.rate
+        return float(self.monolithic.rate / self.composed.rate) if ok else None
+
+
+def interval_form_metric(composed: Certificate, dsys) -> list[list[Fraction]] | None:
+    """The composition's block metric in the states of the interval form.
+
+    A discrete phase keeps its entry; an oscillator's block ``c I`` (Cartesian) is
+    ``c diag(1, r^2)`` in polar coordinates, of which the radius keeps ``c`` (the
+    angle is the clock there). None if the metric does not have that block form.
+    """
+    m = composed.metric
+    if not composed.certified or not m:
+        return None
+    m = [[Fraction(v) for v in row] for row in m]
+    n2 = 2 * dsys.n_dims
+    keep, k = list(range(n2)), n2
+    for _label, leaf, _sl, _start in dsys.leaves:
+        if leaf.primitive.kind == "discrete":
+            keep.append(k)
+            k += 1
+        else:
+            if not (m[k][k] == m[k + 1][k + 1] and m[k][k + 1] == 0 == m[k + 1][k]):
+                return None
+            keep.append(k)
+            k += 2
+    if k != len(m):
+        return None
+    return [[m[i][j] for j in keep] for i in keep]
+
+
+def switch_times(node, start: float = 0.0) -> list[float]:
+    """Absolute times at which an activation or a delayed start switches, as in
+    `dmp.compose.build` (window edges of sequences, starts of leaves)."""
+    start = start + node.t_offset
+    if isinstance(node, Modulated):
+        return [start] if start > 0 else []
+    out = []
+    if isinstance(node, Sequence):
+        for nd, off, win in zip(node.nodes, node.t_offsets, node.windows, strict=True):
+            out += [start + v for v in win if math.isfinite(v)]
+            out += switch_times(nd.shifted(off), start)
+    else:
+        for nd in node.nodes:
+            out += switch_times(nd, start)
+    return out
+
+
+def _region(dsys, composed: Certificate, opts: Options):
+    """Box over the interval-form states: (y, z) = 0, s in [0, 1], r in its annulus."""
+    n2 = 2 * dsys.n_dims
+    lo, hi = [0.0] * n2, [0.0] * n2
+    annuli = [p.get("annulus") for p in (composed.region or {}).get("phases", [])
+              if isinstance(p, dict) and "annulus" in p] if composed.certified else []
+    k = 0
+    for _label, leaf, _sl, _start in dsys.leaves:
+        p = leaf.primitive
+        if p.kind == "discrete":
+            lo.append(0.0)
+            hi.append(1.0)
+        else:
+            a = annuli[k] if k < len(annuli) else [f * p.gamma for f in opts.annulus]
+            k += 1
+            lo.append(float(a[0]))
+            hi.append(float(a[1]))
+    return Box(tuple(lo), tuple(hi))
+
+
+def _t_range(node, dsys):
+    """(t_range or None, reason-if-unsupported)."""
+    periods = {2 * math.pi * lf.primitive.tau * lf.time_scale
+               for _, lf, _, _ in dsys.leaves if lf.primitive.kind == "rhythmic"}
+    if len(periods) > 1:
+        return None, (f"oscillators of different periods {sorted(periods)}: one clock "
+                      "cannot cover their phases")
+    period = periods.pop() if periods else 0.0
+    t_end = max(switch_times(node), default=0.0)
+    if dsys.system.is_autonomous:
+        return None, ""
+    return (0.0, t_end + period), ""
+
+
+def spectral_bound(system, region: Box, t_range=None, n: int = 400, seed: int = 0) -> float:
+    """Sampled ``min -max Re eig J``: no constant metric proves a higher rate there."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.asarray(region.lower, float), np.asarray(region.upper, float)
+    jf = system.jacobian_function()
+    best = math.inf
+    for _ in range(n):
+        x = lo + (hi - lo) * rng.random(lo.size)
+        t = 0.0 if t_range is None else t_range[0] + (t_range[1] - t_range[0]) * rng.random()
+        j = np.array(jf(t, x))
+        if np.all(np.isfinite(j)):
+            best = min(best, float(-np.max(np.linalg.eigvals(j).real)))
+    return best
+
+
+def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
+                          max_primitives: int = 3, budget: int = 4000, rel_tol: float = 0.02,
+                          progress=None) -> CrossCheck:
+    """Prove `node` as one system with `contraction.verify` and compare with the composition.
+
+    Parameters
+    ----------
+    node : Modulated, Parallel or Sequence
+    opts : Options, optional
+    composed : Certificate, optional
+        The composition's certificate (computed when not given).
+    max_primitives : int
+        Larger trees are refused: the monolithic cost grows steeply with the number of
+        phases (see docs/performance.md), which is why composition exists.
+    budget : int
+        Cell evaluations of the interval proof.
+    rel_tol : float
+        Relative slack of the rate comparison.
+
+    Returns
+    -------
+    CrossCheck
+    """
+    from contraction.verify import verify
+    from dmp.certify import certify
+
+    opts = opts or Options()
+    leaves = list(node.leaves())
+    if composed is None:
+        composed = certify(node, opts)
+    if len(leaves) > max_primitives:
+        return CrossCheck(False, composed, None, None,
+                          f"{len(leaves)} primitives > max_primitives = {max_primitives}")
+    dsys = build(node, form="interval")
+    sysm = dsys.system
+    yz = sysm.x[: 2 * dsys.n_dims]
+    if ca.depends_on(sysm.jacobian(), yz):
+        return CrossCheck(False, composed, None, None,
+                          "the Jacobian depends on (y, z): the slice (y, z) = 0 is not enough")
+    t_range, why = _t_range(node, dsys)
+    if why:
+        return CrossCheck(False, composed, None, None, why)
+    region = _region(dsys, composed, opts)
+    covers = ["(y, z): all (the Jacobian does not depend on them; checked symbolically)",
+              *(f"{nm} in [{a:g}, {b:g}]" for nm, a, b in
+                zip(sysm.names[2 * dsys.n_dims:], region.lower[2 * dsys.n_dims:],
+                    region.upper[2 * dsys.n_dims:], strict=True))]
+    if t_range is not None:
+        covers.append(f"t in [{t_range[0]:g}, {t_range[1]:g}]: every t >= 0 (constant "
+                      "switches after the last edge, periodic clock)")
+    # the composition's own metric and rate, re-proven on the whole system by intervals
+    m_int = interval_form_metric(composed, dsys)
+    given = None
+    if m_int is not None:
+        res, _ = certify_fixed_metric(sysm, region, m_int, "contraction", t_range=t_range,
+                                      budget=budget, target=Fraction(composed.rate))
+        given = res.bound
+    t0 = time.perf_counter()
+    mono = verify(sysm, region, "contraction", method="constant", t_range=t_range,
+                  budget=budget, progress=progress)
+    seconds = time.perf_counter() - t0
+    spec = spectral_bound(sysm, region, t_range)
+    out = CrossCheck(False, composed, mono, spec, seconds=seconds, covers=covers,
+                     composed_metric_rate=given)
+    if not composed.certified:
+        out.reason = f"the composition is not certified: {composed.reason}"
+    elif given is None or given < Fraction(composed.rate):
+        out.reason = ("the composition's metric does not prove its rate on the whole "
+                      f"system (interval bound {None if given is None else float(given)})")
+    elif not mono.certified:
+        out.reason = f"monolithic proof failed: {mono.reason}"
+    elif float(composed.rate) > spec * (1 + 1e-9):
+        out.reason = (f"composed rate {float(composed.rate):.6g} exceeds the sampled "
+                      f"spectral bound {spec:.6g}: the composition claims too much")
+    else:
+        out.agrees = True
+    if composed.certified and mono.certified:
+        limit = Fraction(composed.rate) / Fraction(opts.rate_fraction) * Fraction(1 + rel_tol)
+        out.tight = Fraction(mono.rate) <= limit
+    return out
+
+
+__all__ = ["CrossCheck", "monolithic_crosscheck", "spectral_bound", "switch_times"]

@@ -1,0 +1,114 @@
+"""The monolithic cross-check (dmp.crosscheck): the whole composed system, proven by the
+general verifier without the combination theorems, must confirm the composition."""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import dmp
+from dmp.compose import build
+from dmp.crosscheck import monolithic_crosscheck, switch_times
+
+N_SMALL = 10  # monolithic interval proofs cost grows with the sharpness of the basis
+
+
+@pytest.fixture(scope="module")
+def small(demos):
+    out = {}
+    for name, kind in (("A", "discrete"), ("B", "discrete"), ("circle", "rhythmic"),
+                       ("heart", "rhythmic")):
+        t, y = demos[name]
+        out[name] = dmp.learn(t, y, kind, name=name, n_basis=N_SMALL)
+    return out
+
+
+def _f(dsys):
+    s = dsys.system
+    return ca.Function("f", [s.x, s.t], [s.f])
+
+
+def test_interval_form_is_the_same_discrete_system(prims):
+    """Without the max shift the features are the same real function: f agrees."""
+    node = dmp.parallel([prims["A"].modulate(), prims["B"].modulate(scale=0.5)], [0.3, 0.7])
+    a, b = build(node), build(node, form="interval")
+    fa, fb = _f(a), _f(b)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        x = np.r_[rng.normal(size=4), rng.uniform(0.2, 1.0, size=2)]
+        va, vb = np.array(fa(x, 0.0)).ravel(), np.array(fb(x, 0.0)).ravel()
+        np.testing.assert_allclose(vb, va, rtol=1e-9, atol=1e-9 * np.abs(va).max())
+
+
+def test_interval_form_of_an_oscillator_is_its_polar_clock(prims):
+    """The rhythmic forcing at the clock angle equals the Cartesian one on the cycle."""
+    leaf = prims["circle"].modulate(time_scale=1.5)
+    a, b = build(leaf), build(leaf, form="interval")
+    fa, fb = _f(a), _f(b)
+    tau_k = prims["circle"].tau * 1.5
+    phi0 = math.atan2(a.x0[5], a.x0[4])
+    for t in np.linspace(0.0, 10.0, 23):
+        phi = phi0 + t / tau_k
+        yz = np.array([0.3, -0.2, 1.0, 2.0])
+        va = np.array(fa(np.r_[yz, math.cos(phi), math.sin(phi)], t)).ravel()
+        vb = np.array(fb(np.r_[yz, 1.0], t)).ravel()
+        np.testing.assert_allclose(vb[:4], va[:4], rtol=1e-9, atol=1e-6)
+        assert vb[4] == pytest.approx(0.0)  # on the cycle, dr/dt = 0
+    assert b.system.names[-1].endswith(".r") and not b.system.is_autonomous
+
+
+def test_switch_times_follow_the_plan(small):
+    seq = dmp.sequence([small["A"].modulate(), small["B"].modulate()], [0.0, 1.0],
+                       [(0.0, 0.0, 1.0, 1.3), (1.0, 1.3, math.inf, math.inf)])
+    assert sorted(set(switch_times(seq))) == [0.0, 1.0, 1.3]
+    later = dmp.parallel([seq, small["A"].modulate()], [0.5, 0.5]).shifted(2.0)
+    assert max(switch_times(later)) == pytest.approx(3.3)
+
+
+@pytest.mark.parametrize("which", ["A", "circle"])
+def test_single_primitive_agrees(small, which):
+    r = monolithic_crosscheck(small[which].modulate())
+    assert r.agrees, r.reason
+    assert r.monolithic.certified and r.composed_metric_rate >= r.composed.rate
+    assert float(r.composed.rate) <= r.spectral_bound
+    if which == "A":
+        # discrete: the composition is tight up to its rate fraction
+        assert r.tight, (float(r.monolithic.rate), float(r.composed.rate))
+    else:
+        # an oscillator enters the composition with its transverse rate in the identity
+        # metric, below the radial rate the polar clock form proves
+        assert r.ratio > 1.0
+
+
+def test_rhythmic_plus_rhythmic_agrees(small):
+    node = dmp.parallel([small["circle"].modulate(), small["heart"].modulate(scale=0.5)],
+                        [0.7, 0.3])
+    r = monolithic_crosscheck(node)
+    assert r.agrees, r.reason
+    assert any("t in" in c for c in r.covers)
+
+
+def test_an_inflated_composed_rate_is_caught(small):
+    """Soundness of the check itself: a composition claiming more than the system has."""
+    node = small["A"].modulate()
+    from dmp.certify import certify
+
+    cert = certify(node)
+    cert.rate = Fraction(21, 20)  # above the phase rate 1: false
+    r = monolithic_crosscheck(node, composed=cert)
+    assert not r.agrees
+    assert "does not prove its rate" in r.reason or "spectral" in r.reason
+
+
+def test_refusals_name_the_reason(small):
+    four = dmp.parallel([small["A"].modulate()] * 4, [0.25] * 4)
+    r = monolithic_crosscheck(four)
+    assert not r.agrees and "max_primitives" in r.reason
+    two_periods = dmp.parallel([small["circle"].modulate(),
+                                small["heart"].modulate(time_scale=2.0)], [0.5, 0.5])
+    r = monolithic_crosscheck(two_periods)
+    assert not r.agrees and "different periods" in r.reason
