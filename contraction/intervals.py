@@ -427,6 +427,19 @@ def iif_else_zero(c, a):
     return (a[0] if a[0] < 0 else ZERO, a[1] if a[1] > 0 else ZERO)
 
 
+def iweight(c, total):
+    """``c / total`` for a comparison c in {0, 1} and total = c + (the swapped
+    comparison), which is in {1, 2}: the derivative weight of fmin/fmax, in [0, 1]."""
+    if _is_undef(c):
+        return (ZERO, ONE)
+    lo = total[0] if not _is_undef(total) and total[0] > ONE else ONE
+    hi = total[1] if not _is_undef(total) and total[1] < arb(2) else arb(2)
+    if lo > hi:  # cannot happen for true comparisons; stay sound
+        lo, hi = ONE, arb(2)
+    q = idiv(c, (lo, hi))
+    return (q[0] if q[0] > ZERO else ZERO, q[1] if q[1] < ONE else ONE)
+
+
 def _twice(a):
     return iadd(a, a)
 
@@ -482,10 +495,36 @@ class IntervalFunction:
         self._out_pos = list(zip(rows, cols, strict=True))
         self.n_work = fn.sz_w()
         prog = []
+        # CasADi differentiates fmin/fmax into w = c1 / (c1 + c2) with c1, c2 the two
+        # comparisons of the same operands; they cannot both be false, so c1 + c2 lies
+        # in [1, 2], which a plain enclosure cannot know (it divides by [0, 2]).
+        # Slots are reused, so contents are tracked by value ids.
+        vid, tag, fresh = {}, {}, iter(range(1, 1 << 62))
         for k in range(fn.n_instructions()):
             op = fn.instruction_id(k)
             ins, outs = fn.instruction_input(k), fn.instruction_output(k)
-            if op == ca.OP_CONST:
+            cur = [vid.get(i) for i in ins] if op not in (ca.OP_CONST, ca.OP_INPUT) else []
+            new_tag, weight = None, False
+            if op in (ca.OP_LE, ca.OP_LT):
+                new_tag = ("cmp", op == ca.OP_LE, cur[0], cur[1])
+            elif op == ca.OP_ADD:
+                p, q = tag.get(cur[0]), tag.get(cur[1])
+                # (a <= b) + (b <= a) >= 1; with one strict comparison still exactly 1;
+                # (a < b) + (b < a) can be 0 and is not matched
+                if p and q and p[0] == q[0] == "cmp" and (p[1] or q[1]) \
+                        and (p[2], p[3]) == (q[3], q[2]) and None not in p[2:]:
+                    new_tag = ("cmpsum", cur[0], cur[1])
+            elif op == ca.OP_DIV:
+                d = tag.get(cur[1])
+                weight = bool(d and d[0] == "cmpsum" and cur[0] in d[1:])
+            if op != ca.OP_OUTPUT:
+                v = next(fresh)
+                vid[outs[0]] = v
+                if new_tag is not None:
+                    tag[v] = new_tag
+            if weight:
+                prog.append(("b", outs[0], iweight, ins[0], ins[1]))
+            elif op == ca.OP_CONST:
                 prog.append(("c", outs[0], point(fn.instruction_constant(k))))
             elif op == ca.OP_INPUT:
                 prog.append(("i", outs[0], int(offsets[ins[0]] + ins[1])))
@@ -665,6 +704,7 @@ class MeanValueFunction:
                  max_hessian_instructions: int = 3000):
         expr = ca.SX(expr)
         self.shape = expr.shape
+        self.row_weights = None  # per column-major entry, for the splitting hint
         z = ca.vertcat(*box_inputs)
         self.nz = z.numel()
         vec = ca.vec(expr)
@@ -705,7 +745,8 @@ class MeanValueFunction:
         if not self.use_mv:
             return nat
         g = self.grad(args)
-        self.spread = _spread(g, [isub(args[k], centre_args[k]) for k in range(self.nz)])
+        self.spread = _spread(g, [isub(args[k], centre_args[k]) for k in range(self.nz)],
+                              self.row_weights)
         at_c = self.natural(centre_args)
         dz = [isub(args[k], centre_args[k]) for k in range(self.nz)]
         if self.use_taylor:
@@ -732,18 +773,19 @@ class MeanValueFunction:
         return out
 
 
-def _spread(g, dz) -> list[float]:
+def _spread(g, dz, weights=None) -> list[float]:
     """How much of the mean-value width each cell coordinate causes, shape (nz,):
-    ``sum_rows |dg/dz_k| |dz_k|`` in floats (a splitting hint, not a bound)."""
+    ``sum_rows weight_row |dg/dz_k| |dz_k|`` in floats (a splitting hint, not a bound).
+    `weights` put the entries on one scale (default 1)."""
     out = [0.0] * len(dz)
     for k, d in enumerate(dz):
         w = max(abs(float(d[0])), abs(float(d[1])))
         if w == 0.0:
             continue
         tot = 0.0
-        for row in g:
+        for r, row in enumerate(g):
             lo, hi = float(row[k][0]), float(row[k][1])
-            tot += max(abs(lo), abs(hi))
+            tot += max(abs(lo), abs(hi)) * (1.0 if weights is None else weights[r])
         out[k] = tot * w if math.isfinite(tot) else math.inf
     return out
 

@@ -121,6 +121,9 @@ def prove_contraction(system: System, region: Box, *, cond_bound: float | None =
         in turn until a proof succeeds (a smaller rate allows a much better
         conditioned M, which the interval proof needs). Default (0.01,) for a
         constant Jacobian, (0.05, 0.2, 0.4) otherwise; the budget is shared.
+        When every member fails, up to two more rounds add cutting planes (the
+        vertices of the Jacobian enclosures of the worst proof cells) to the LMI
+        and try again; each round takes half of the budget left (the last, all).
 
     Returns
     -------
@@ -184,22 +187,87 @@ def prove_contraction(system: System, region: Box, *, cond_bound: float | None =
                                   list(checks))
             if quick.certified and float(quick.rate) >= (1 - tol) * quick.sampled_rate:
                 return quick
-    cert = None
-    for k, (b, m_float, lam) in enumerate(members):
-        last = k == len(members) - 1
-        cert = _prove_member(system, region, prop, m_float, lam, b, info, len(mats),
-                             cond_bound, t_range, budget if last else budget // 16, tol,
-                             progress, dict(timings), list(checks))
-        if cert.certified:
-            break
-        if not last:
+    cert, spent, vertex_cuts = None, 0, None
+    for rnd in range(3):
+        stats = {"evals": 0, "cells": []}
+        final = rnd == 2 or constant_j or system.n == 1
+        # half of what is left, so that the cutting-plane rounds below have a budget
+        round_budget = (budget - spent) // (1 if final else 2)
+        for k, (b, m_float, lam) in enumerate(members):
+            last = k == len(members) - 1
+            share = round_budget if last else budget // 16
+            cert = _prove_member(system, region, prop, m_float, lam, b, info, len(mats),
+                                 cond_bound, t_range, max(share, 2), tol, progress,
+                                 dict(timings), list(checks), stats)
+            if cert.certified:
+                return cert
             checks.append(f"attempt {k + 1} (backoff {b}) failed: {cert.reason}")
+        spent += stats["evals"]
+        if final or spent >= budget - 2:
+            break
+        # cutting planes from the failed proof. The LMI is affine in J, so a metric
+        # that contracts every vertex of a cell's Jacobian enclosure passes that cell;
+        # the samples alone leave no room for the enclosure's width (or missed the
+        # point where the metric fails)
+        if vertex_cuts is None:
+            vertex_cuts = _VertexCuts(system, t_range, np.max(np.abs(mats), axis=0))
+        new, used = [], 0
+        for lo_c, hi_c in stats["cells"]:
+            vs = vertex_cuts(lo_c, hi_c)
+            new += vs
+            used += bool(vs)
+            if used == 4:
+                break
+        nxt = constant_metric_family(mats + new, cond_bound=cond_bound,
+                                     backoffs=backoffs) if new else None
+        if nxt is None:
+            break
+        checks.append(f"round {rnd + 2}: {len(new)} vertex Jacobians of the worst cells "
+                      "added to the LMI")
+        mats = mats + new
+        members, info = nxt
     return cert
 
 
+class _VertexCuts:
+    """Vertex matrices of the enclosure of J over a cell (for cutting planes only)."""
+
+    def __init__(self, system, t_range, typical: np.ndarray, max_free: int = 4):
+        from contraction.intervals import MeanValueFunction
+
+        inputs = [system.x] + ([system.t] if not system.is_autonomous else [])
+        self.fn = MeanValueFunction(system.jacobian(), inputs)
+        self.n, self.max_free = system.n, max_free
+        self.typical = typical  # |J| seen at the samples, (n, n)
+
+    def __call__(self, lo, hi) -> list[np.ndarray]:
+        from contraction.intervals import box_args, to_float_bounds
+
+        c = (np.asarray(lo, float) + np.asarray(hi, float)) / 2
+        jl, jh = to_float_bounds(self.fn(box_args(lo, hi), box_args(c, c)))
+        if not (np.all(np.isfinite(jl)) and np.all(np.isfinite(jh))):
+            return []
+        mid, rad = (jl + jh) / 2, (jh - jl) / 2
+        if np.any(rad > 1e3 * self.typical + 1e-12 * (self.typical.max() + 1.0)):
+            return []  # an enclosure this wide is the cell's problem, not the metric's
+        free = np.argsort(rad, axis=None)[::-1][: self.max_free]
+        free = [int(k) for k in free if rad.flat[k] > 0]
+        out = []
+        for mask in range(2 ** len(free)):
+            v = mid.copy()
+            for bit, k in enumerate(free):
+                v.flat[k] = jh.flat[k] if (mask >> bit) & 1 else jl.flat[k]
+            out.append(v)
+        return out
+
+
 def _prove_member(system, region, prop, m_float, lam_lmi, backoff, info, n_mats,
-                  cond_bound, t_range, budget, tol, progress, timings, checks):
-    """Round one proposed metric to rationals and prove its rate on the region."""
+                  cond_bound, t_range, budget, tol, progress, timings, checks,
+                  stats=None):
+    """Round one proposed metric to rationals and prove its rate on the region.
+
+    `stats` (a dict), if given, accumulates the cell evaluations spent ("evals") and,
+    for a failed proof, its worst cells ("cells", (lower, upper) pairs)."""
     checks.append(f"LMI search on {n_mats} sampled Jacobians (Clarabel, {info['solves']} "
                   f"solves, best sampled rate {info['lambda_max']:.6g}); metric taken at "
                   f"backoff {backoff}: sampled rate {lam_lmi:.6g}")
@@ -212,6 +280,11 @@ def _prove_member(system, region, prop, m_float, lam_lmi, backoff, info, n_mats,
     res, _ = certify_fixed_metric(system, region, m_rat, prop, t_range=t_range, tol=tol,
                                   budget=budget, progress=progress)
     timings["interval_proof"] = time.perf_counter() - t1
+    if stats is not None:
+        stats["evals"] += res.n_evals
+        if res.bound is None or res.bound <= 0:
+            worst = sorted(res.leaves, key=lambda e: -np.inf if e[2] is None else float(e[2]))
+            stats["cells"].extend((lo, hi) for lo, hi, _ in worst[:16])
     checks.append(f"interval proof of M J + J^T M + 2 rate M <= 0 on {res.n_cells} cells "
                   f"({res.n_evals} cell evaluations, arb)")
     if not system.is_autonomous:

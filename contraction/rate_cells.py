@@ -185,6 +185,15 @@ class ContractionRate(_Base):
         s = s + ca.mtimes(jac.T, m) + ca.mtimes(m, jac)
         out = ca.vertcat(s, m)
         self.ifun = MeanValueFunction(out, self._box_inputs(), self._fixed())
+        if self.const is not None:
+            # judge S_ij on the scale of sqrt(M_ii M_jj) (the balanced pencil that
+            # `_bound` tests), and M (constant) not at all
+            d = [abs(float(self.const[i][i])) ** 0.5 or 1.0 for i in range(self.n)]
+            wts = np.zeros((2 * self.n, self.n))
+            for i in range(self.n):
+                for j in range(self.n):
+                    wts[i, j] = 1.0 / (d[i] * d[j])
+            self.ifun.row_weights = list(wts.ravel(order="F"))
         self.ffun = ca.Function("SM", self._inputs(), [s, m])
         self.n_instructions = self.ifun.n_instructions
         self.relevant = self.relevance(out)
@@ -279,8 +288,14 @@ class ContractionRate(_Base):
             return None
         spread = (rs.sum(axis=1).max() + 2 * abs(lam0) * rm.sum(axis=1).max()) / (2 * lmin_m)
         tiny = 1e-9 * (abs(lam0) + np.abs(cs).max() / lmin_m + 1e-300)
-        for mult in (1.02, 1.5, 3.0, 10.0):
-            lam = to_dyadic(lam0 - mult * spread - tiny * mult, bits=40)
+        # candidates from high to low; the first one proven is the cell's bound. The
+        # radius correction `spread` is global (max row sum over lambda_min(M)) and can
+        # be far too pessimistic when one decoupled state has a wide entry, so rates
+        # just below the midpoint's are tried first (each try is one small LDL^T).
+        near = [lam0 - d * (abs(lam0) + tiny) for d in (0.003, 0.02, 0.1)]
+        far = [lam0 - mult * spread - tiny * mult for mult in (1.02, 1.5, 3.0, 10.0)]
+        for cand in sorted({*near, *far}, reverse=True):
+            lam = to_dyadic(cand, bits=40)
             la = (arb(float(2 * lam)), arb(float(2 * lam)))
             t = [[iadd(s_iv[i][j], imul(la, m_iv[i][j])) for j in range(n)] for i in range(n)]
             if negative_definite(t):

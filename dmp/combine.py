@@ -248,17 +248,23 @@ def smoothstep(u):
     return c * c * (3 - 2 * c)
 
 
-def window(t, w):
-    """Activation of window w = (t1, t2, t3, t4) at time t (SX or float), in [0, 1]."""
+def window(t, w, after: float = -math.inf):
+    """Activation of window w = (t1, t2, t3, t4) at time t (SX or float), in [0, 1].
+
+    `after`: t is known to be >= after; an edge complete by then is the constant 1
+    (the same values there, and no step left in the graph for interval proofs).
+    """
     t1, t2, t3, t4 = w
-    up = _edge(t, t1, t2)
+    up = _edge(t, t1, t2, after)
     if math.isinf(t3):
         return up
-    return up - _edge(t, t3, t4)
+    return up - _edge(t, t3, t4, after)
 
 
-def _edge(t, a, b):
+def _edge(t, a, b, after: float = -math.inf):
     """0 before a, smooth rise on [a, b], 1 after b (a step at a when a == b)."""
+    if b <= after and a <= after:
+        return 1.0
     if b > a:
         return smoothstep((t - a) / (b - a))
     if isinstance(t, ca.SX):

@@ -166,7 +166,9 @@ def _input(node, ctx: _Context, start: float) -> ca.SX:
     if isinstance(node, Sequence):
         total = ca.SX.zeros(node.n_dims)
         for nd, off, win in zip(node.nodes, node.t_offsets, node.windows, strict=True):
-            act = window(ctx.t - start, win)
+            # the interval form covers t >= 0 only: edges done by then are constants
+            after = -start if ctx.form == "interval" else -math.inf
+            act = window(ctx.t - start, win, after)
             total = total + act * _input(nd.shifted(off), ctx, start)
         return total
     raise TypeError(f"not a combination node: {type(node).__name__}")

@@ -27,6 +27,17 @@ def small(demos):
     return out
 
 
+@pytest.fixture(scope="module")
+def tiny(demos):
+    """N = 5: the monolithic proof of two phases refines a 2-D (or 3-D, with time)
+    grid whose cell count grows with the sharpness of the basis (docs/certify.md)."""
+    out = {}
+    for name, kind in (("A", "discrete"), ("B", "discrete"), ("circle", "rhythmic")):
+        t, y = demos[name]
+        out[name] = dmp.learn(t, y, kind, name=name, n_basis=5)
+    return out
+
+
 def _f(dsys):
     s = dsys.system
     return ca.Function("f", [s.x, s.t], [s.f])
@@ -112,3 +123,26 @@ def test_refusals_name_the_reason(small):
                                 small["heart"].modulate(time_scale=2.0)], [0.5, 0.5])
     r = monolithic_crosscheck(two_periods)
     assert not r.agrees and "different periods" in r.reason
+
+
+def _combination(tiny, which):
+    a, b, c = tiny["A"].modulate(), tiny["B"].modulate(), tiny["circle"].modulate(scale=0.5)
+    if which == "discrete+discrete":
+        return dmp.parallel([a, b], [0.5, 0.5])
+    if which == "discrete+rhythmic":
+        return dmp.parallel([a, c], [0.5, 0.5])
+    return dmp.sequence([a, b], [0.0, 1.0], [(0.0, 0.0, 1.0, 1.3),
+                                             (1.0, 1.3, math.inf, math.inf)])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["discrete+discrete", "discrete+rhythmic", "sequence"])
+def test_two_phase_combinations_agree(tiny, which):
+    """The issue's cross-check: the general verifier proves the whole system, and its
+    rate is at most the composed one over the rate fraction (plus 2 %)."""
+    r = monolithic_crosscheck(_combination(tiny, which), budget=6000)
+    assert r.agrees, r.reason
+    assert r.tight, (float(r.monolithic.rate), float(r.composed.rate))
+    assert r.composed_metric_rate >= r.composed.rate
+    if which == "sequence":
+        assert any(c.startswith("t in [0, 1.3]") for c in r.covers)
