@@ -383,7 +383,7 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
         v.status = STALE
         v.reasons.append("the spec changed since certification")
         return
-    from contraction.fixed_metric import certify_fixed_metric
+    from contraction.fixed_metric import certify_fixed_metric, exact_constant_rate
 
     rate = _frac(doc.get("rate"))
     metric = doc.get("metric")
@@ -435,6 +435,10 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
         if not ok:
             raise _Invalid(f"SOS certificate does not re-check exactly: {reason}")
         v.checks += list(checks)
+        return
+    exact = exact_constant_rate(sysm, M, rate) if prop == "contraction" else None
+    if exact is True:
+        v.checks.append(f"rate {float(rate):.6g} re-proven exactly (constant J and M)")
         return
     res, _ = certify_fixed_metric(sysm, region, M, prop, t_range=problem.t_range,
                                   budget=problem.budget or 4096, target=float(rate))

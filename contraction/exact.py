@@ -74,6 +74,34 @@ def is_positive_definite(a: list[list[Fraction]]) -> bool:
     return ldl_pivots(a) is not None
 
 
+def is_positive_semidefinite(a: list[list[Fraction]]) -> bool:
+    """Exact test: symmetric rational matrix (n, n) is positive SEMIdefinite.
+
+    Symmetric elimination: a negative pivot refutes; a zero pivot is allowed only
+    with a zero row (a PSD matrix with a zero diagonal entry has that row zero), which
+    is then dropped. Every Schur complement of a PSD matrix is PSD, so this decides.
+    """
+    n = len(a)
+    w = [[Fraction(v) for v in row] for row in a]
+    if any(w[i][j] != w[j][i] for i in range(n) for j in range(i)):
+        return False
+    for k in range(n):
+        d = w[k][k]
+        if d < 0:
+            return False
+        if d == 0:
+            if any(w[k][j] != 0 for j in range(k + 1, n)):
+                return False
+            continue
+        for i in range(k + 1, n):
+            if w[i][k] == 0:
+                continue
+            f = w[i][k] / d
+            for j in range(k + 1, n):
+                w[i][j] -= f * w[k][j]
+    return True
+
+
 def shifted(a: list[list[Fraction]], s: Fraction, sign: int = 1) -> list[list[Fraction]]:
     """``sign * a + s I`` exactly."""
     n = len(a)

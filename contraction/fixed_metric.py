@@ -42,3 +42,38 @@ def certify_fixed_metric(system: System, region: Box, metric, prop: str, *, t_ra
     res = min_rate_over_box(ev, lo, hi, tol=tol, budget=budget, target=target,
                             progress=progress, relevant=ev.relevant)
     return res, ev
+
+
+def exact_constant_rate(system: System, metric, rate) -> bool | None:
+    """Decide ``J^T M + M J + 2 rate M <= 0`` exactly when J and M are constant.
+
+    For a linear system the interval proof can only approach a tight rate (its test is
+    strict); with J and M constant the condition is one rational matrix inequality.
+    Returns True/False, or None when J or M is not constant (or not finite).
+    """
+    from fractions import Fraction
+
+    import casadi as ca
+
+    from contraction.exact import is_positive_semidefinite
+
+    z = ca.vertcat(system.x, system.t)
+    jac = system.jacobian()
+    m = ca.SX(metric) if isinstance(metric, ca.SX) else None
+    if ca.depends_on(jac, z) or (m is not None and ca.depends_on(m, z)):
+        return None
+    jf = np.array(ca.DM(ca.evalf(jac)), float)
+    mf = np.array(ca.DM(ca.evalf(m)), float) if m is not None else None
+    if not np.all(np.isfinite(jf)) or (mf is not None and not np.all(np.isfinite(mf))):
+        return None
+    n = system.n
+    J = [[Fraction(float(jf[i, j])) for j in range(n)] for i in range(n)]
+    if mf is not None:
+        M = [[(Fraction(float(mf[i, j])) + Fraction(float(mf[j, i]))) / 2 for j in range(n)]
+             for i in range(n)]
+    else:
+        M = [[Fraction(v) for v in row] for row in metric]
+    r = Fraction(rate)
+    neg = [[-(sum(J[k][i] * M[k][j] + M[i][k] * J[k][j] for k in range(n)) + 2 * r * M[i][j])
+            for j in range(n)] for i in range(n)]
+    return is_positive_semidefinite(neg)

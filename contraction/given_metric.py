@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 
 from contraction.certificate import CERTIFIED, NOT_CERTIFIED, REFUTED, Certificate
-from contraction.fixed_metric import certify_fixed_metric, extended_box
+from contraction.fixed_metric import certify_fixed_metric, exact_constant_rate, extended_box
 from contraction.invariance import prove_forward_invariant, prove_no_equilibrium
 from contraction.prove import sample_points
 from contraction.region import Box
@@ -97,6 +97,13 @@ def check_metric(system: System, region: Box, metric: ca.SX, property: str = "co
                          "t_range": None if system.is_autonomous else list(t_range),
                          "gap": None if res.bound is None else sampled - float(res.bound)})
     bound = res.bound
+    if claim is not None and property == "contraction" and (bound is None or bound < claim) \
+            and exact_constant_rate(system, metric, claim):
+        # linear system, constant metric: the strict interval test can only approach a
+        # tight rate; the rational matrix inequality decides it
+        bound = claim
+        checks.append("J and M constant: J^T M + M J + 2 rate M <= 0 at the claimed rate "
+                      "decided exactly (rational LDL^T)")
     if not no_eq:
         return Certificate(status=NOT_CERTIFIED, rate=None, reason="the region may contain "
                            "an equilibrium (transverse contraction needs f != 0)",

@@ -10,8 +10,8 @@ primitive with its own hash) combined in parallel:
 - warm: the same again in a fresh process-level state but with the on-disk proof cache
   filled (what a library pays after changing nothing), and `changed one`: warm with one
   primitive replaced (only that one is re-proven);
-- monolithic: the general verifier (`contraction.verify`) on the whole composed system,
-  with a 60 s budget, for m <= --mono-max.
+- monolithic: the general verifier (`contraction.verify`) on the whole composed system
+  (the interval form of `dmp.crosscheck`), with a 60 s limit, for m <= --mono-max.
 """
 
 from __future__ import annotations
@@ -60,13 +60,14 @@ def _mono(m, q):
     from contraction.verify import verify
     from dmp.compose import build
 
-    d = build(_node(_prims(m)))
+    # the interval form of dmp.crosscheck; (y, z) = 0 is enough (J does not depend on it)
+    d = build(_node(_prims(m)), form="interval")
     n = d.system.n
     k = 2 * d.n_dims
-    lo = [-20.0] * k + [0.0] * (n - k)
-    hi = [20.0] * k + [1.0] * (n - k)
+    lo = [0.0] * n
+    hi = [0.0] * k + [1.0] * (n - k)
     t0 = time.perf_counter()
-    cert = verify(d.system, Box(tuple(lo), tuple(hi)), budget=2000)
+    cert = verify(d.system, Box(tuple(lo), tuple(hi)), method="constant", budget=16000)
     q.put((time.perf_counter() - t0, cert.status, cert.reason))
 
 
@@ -98,7 +99,7 @@ def plot(rows, path):
     mono = [(r["m"], r["monolithic"]["time"]) for r in rows if "monolithic" in r]
     if mono:
         ax.plot(*zip(*mono, strict=True), "x--", color="k",
-                label="monolithic: not certified (stopped at 60 s)")
+                label="monolithic (general verifier, 60 s limit)")
     ax.set_xlabel("primitives combined in parallel")
     ax.set_ylabel("seconds")
     ax.set_yscale("log")
