@@ -41,6 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "DIR/report.md with DIR/report_files/*.png")
     parser.add_argument("--json", action="store_true",
                         help="print a machine-readable summary on stdout")
+    parser.add_argument("--cross-check", action="store_true",
+                        help="DMP specs with at most 3 primitives: also prove the whole "
+                             "composed system with the general verifier and compare "
+                             "(evidence only; docs/certify.md)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -50,6 +54,9 @@ def run(args: argparse.Namespace) -> int:
         return _verify_dmp(path, args)
     data = load_mapping(path)
     if "system" in data:
+        if getattr(args, "cross_check", False):
+            raise InputError(path, "", "--cross-check applies to DMP composition specs, not "
+                             "to general-system specs")
         digest = _file_sha256(path)  # of the spec as loaded, before the (long) proof
         return verify_general(general_problem_from_mapping(data, str(path)), args,
                               spec_sha256=digest)

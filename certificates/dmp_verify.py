@@ -69,6 +69,8 @@ def verify_dmp_spec(path: Path, args) -> int:
                    "ok": False}
     else:
         summary = summarize(cert, spec, system)
+    if getattr(args, "cross_check", False) and cert.certified:
+        summary["cross_check"] = _cross_check(spec.plan, opts, cert)
     doc = cert.to_json()
     binding = dmp_binding(spec, opts)
     doc.update({"format": FORMAT, "version": FORMAT_VERSION, "kind": "dmp",
@@ -86,7 +88,35 @@ def verify_dmp_spec(path: Path, args) -> int:
         _print_tree(summary["tree"], "  ")
         if summary["reason"]:
             print(f"  reason: {summary['reason']}", file=sys.stdout)
+        if "cross_check" in summary:
+            _print_cross_check(summary["cross_check"])
     return 0 if summary["ok"] else 1
+
+
+def _cross_check(plan, opts, cert) -> dict:
+    """The monolithic cross-check (`dmp.crosscheck`) as a summary entry."""
+    from dmp.crosscheck import monolithic_crosscheck
+
+    r = monolithic_crosscheck(plan, opts, composed=cert)
+    mono = r.monolithic
+    return {"agrees": r.agrees, "tight": r.tight, "reason": r.reason,
+            "composed_rate": float(cert.rate),
+            "composed_metric_rate": (None if r.composed_metric_rate is None
+                                     else float(r.composed_metric_rate)),
+            "monolithic_rate": float(mono.rate) if mono is not None and mono.certified
+            else None,
+            "spectral_bound": r.spectral_bound, "seconds": r.seconds, "covers": r.covers}
+
+
+def _print_cross_check(c: dict) -> None:
+    def num(v):
+        return "-" if v is None else f"{v:.4g}"
+
+    head = "agrees" if c["agrees"] else f"does not agree: {c['reason']}"
+    print(f"  cross-check (whole system, general verifier): {head}")
+    print(f"    composed metric re-proven: rate {num(c['composed_metric_rate'])}; own metric "
+          f"searched: rate {num(c['monolithic_rate'])}; sampled spectral bound "
+          f"{num(c['spectral_bound'])}; {'tight' if c['tight'] else 'not tight'}")
 
 
 def _precondition_failed(err, path: Path, args) -> int:

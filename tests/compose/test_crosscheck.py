@@ -146,3 +146,25 @@ def test_two_phase_combinations_agree(tiny, which):
     assert r.composed_metric_rate >= r.composed.rate
     if which == "sequence":
         assert any(c.startswith("t in [0, 1.3]") for c in r.covers)
+
+
+def test_cli_cross_check(tmp_path, capsys):
+    from conftest import DEMOS, ROOT
+
+    from certificates.cli import main
+
+    spec = tmp_path / "a.yaml"
+    spec.write_text(f"dmp: {{n_basis: 5}}\nprimitives:\n  A: {{kind: discrete, demo: "
+                    f"{DEMOS / 'A.csv'}}}\nplan: {{primitive: A}}\n")
+    assert main(["verify", str(spec), "--cross-check"]) == 0
+    out = capsys.readouterr().out
+    assert "cross-check (whole system, general verifier): agrees" in out
+    assert main(["verify", str(spec), "--cross-check", "--json"]) == 0
+    import json
+
+    s = json.loads(capsys.readouterr().out)
+    assert s["cross_check"]["agrees"] and s["cross_check"]["monolithic_rate"] > 0
+    general = ROOT / "examples" / "systems" / "linear_claim.yaml"
+    assert main(["verify", str(general), "--cross-check"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--cross-check applies to DMP" in err[0]
