@@ -36,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 DEFAULT_FLAGS = ("-O3", "-fno-semantic-interposition")
+PORTABLE_FLAGS = ("-O2",)  # the fallback when a compiler rejects the default flags
 # bump when `patch_source` changes, so cached libraries are rebuilt
 PATCH_VERSION = "1"
 
@@ -109,6 +110,12 @@ def library_path(fn: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> Pat
         lib = Path(tmp) / out.name
         cmd = [cc, *flags, "-shared", "-fPIC", "-o", str(lib), str(src), "-lm"]
         res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0 and tuple(flags) != PORTABLE_FLAGS:
+            # e.g. a compiler without -fno-semantic-interposition: slower code, not none
+            warnings.warn(f"cdmp: {cc} rejected {' '.join(flags)}; compiling with "
+                          f"{' '.join(PORTABLE_FLAGS)} ({res.stderr.strip()[:200]})",
+                          RuntimeWarning, stacklevel=3)
+            return library_path(fn, PORTABLE_FLAGS)
         if res.returncode != 0:
             raise RuntimeError(f"cdmp: C compilation failed: {res.stderr.strip()[:500]}")
         os.replace(lib, out)  # atomic: a concurrent run never loads a half-written .so
