@@ -394,6 +394,11 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
         raise _Invalid("system hash differs from the rebuilt system")
     if rate <= 0:
         raise _Invalid("stored rate is not positive")
+    from contraction.wellposed import field_problem
+
+    why = field_problem(sysm, region, problem.t_range)
+    if why is not None:
+        raise _Invalid(why)
     if problem.metric is not None:
         M = problem.metric  # a claim about the spec's own metric: re-prove that one
         if metric != sysm.expression_strings(M):

@@ -45,7 +45,8 @@ def certify_fixed_metric(system: System, region: Box, metric, prop: str, *, t_ra
 
 
 def exact_constant_rate(system: System, metric, rate) -> bool | None:
-    """Decide ``J^T M + M J + 2 rate M <= 0`` exactly when J and M are constant.
+    """Decide contraction at `rate` exactly when J and M are constant: M positive
+    definite and ``J^T M + M J + 2 rate M <= 0``.
 
     For a linear system the interval proof can only approach a tight rate (its test is
     strict); with J and M constant the condition is one rational matrix inequality.
@@ -55,7 +56,7 @@ def exact_constant_rate(system: System, metric, rate) -> bool | None:
 
     import casadi as ca
 
-    from contraction.exact import is_positive_semidefinite
+    from contraction.exact import is_positive_definite, is_positive_semidefinite
 
     z = ca.vertcat(system.x, system.t)
     jac = system.jacobian()
@@ -73,6 +74,8 @@ def exact_constant_rate(system: System, metric, rate) -> bool | None:
              for i in range(n)]
     else:
         M = [[Fraction(v) for v in row] for row in metric]
+    if not is_positive_definite(M):
+        return False  # without M > 0 the inequality says nothing (M = 0 satisfies it)
     r = Fraction(rate)
     neg = [[-(sum(J[k][i] * M[k][j] + M[i][k] * J[k][j] for k in range(n)) + 2 * r * M[i][j])
             for j in range(n)] for i in range(n)]

@@ -14,6 +14,7 @@ from contraction.invariance import prove_forward_invariant, prove_no_equilibrium
 from contraction.prove import sample_points
 from contraction.region import Box
 from contraction.system import System
+from contraction.wellposed import field_problem
 
 
 def check_metric(system: System, region: Box, metric: ca.SX, property: str = "contraction",
@@ -64,6 +65,9 @@ def check_metric(system: System, region: Box, metric: ca.SX, property: str = "co
     if system.is_autonomous and ca.depends_on(metric, system.t):
         return Certificate(status=NOT_CERTIFIED, reason="a time-dependent metric for an "
                            "autonomous vector field is not supported", **base)
+    why = field_problem(system, region, t_range)
+    if why is not None:
+        return Certificate(status=NOT_CERTIFIED, reason=why, **base)
     metric = (metric + metric.T) / 2
     checks = ["symmetric part of the metric used"]
     if t_range is not None and not system.is_autonomous:

@@ -32,6 +32,7 @@ from contraction.rate_cells import (
 )
 from contraction.region import Box
 from contraction.system import System
+from contraction.wellposed import field_problem
 
 
 def sample_points(lo: np.ndarray, hi: np.ndarray, n_random: int, seed: int = 0,
@@ -67,10 +68,13 @@ def _not_certified(prop, region, reason, **kw) -> Certificate:
 
 
 def _time_check(system: System, region: Box, prop: str, t_range):
+    """A not-certified certificate when no proof applies: a time-varying field without
+    t_range, or one that may jump in the state or be undefined on the region."""
     if not system.is_autonomous and t_range is None:
         return _not_certified(prop, region, "the vector field depends on t: give t_range "
                               "(time is then treated as an extra interval coordinate)")
-    return None
+    why = field_problem(system, region, t_range)
+    return None if why is None else _not_certified(prop, region, why)
 
 
 def _metric_data(m_rat):
@@ -191,11 +195,12 @@ def prove_contraction(system: System, region: Box, *, cond_bound: float | None =
     for rnd in range(3):
         stats = {"evals": 0, "cells": []}
         final = rnd == 2 or constant_j or system.n == 1
-        # half of what is left, so that the cutting-plane rounds below have a budget
-        round_budget = (budget - spent) // (1 if final else 2)
         for k, (b, m_float, lam) in enumerate(members):
             last = k == len(members) - 1
-            share = round_budget if last else budget // 16
+            left = budget - spent - stats["evals"]
+            # the last member gets half of what is left (all of it in the last round),
+            # so that the cutting-plane rounds below have a budget
+            share = left // (1 if final else 2) if last else min(budget // 16, left // 4)
             cert = _prove_member(system, region, prop, m_float, lam, b, info, len(mats),
                                  cond_bound, t_range, max(share, 2), tol, progress,
                                  dict(timings), list(checks), stats)
@@ -422,6 +427,9 @@ def prove_transverse(system: System, region: Box, *, metric=None, t_range=None,
     if not system.is_autonomous:
         return _not_certified(prop, region, "transverse contraction is defined here for "
                               "autonomous systems only (f depends on t)")
+    bad = _time_check(system, region, prop, None)
+    if bad:
+        return bad
     timings, checks = {}, []
     t0 = time.perf_counter()
     ok, detail = prove_no_equilibrium(system, region, t_range=t_range)

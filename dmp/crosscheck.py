@@ -27,8 +27,13 @@ composition's certificate covers. Oscillators of different periods are not suppo
 Agreement means, all of: the composition's own block metric proves the composed rate
 on the whole system (re-proven here by intervals, without the theorems); the general
 verifier, searching its own metric, proves contraction of the whole system; and the
-composed rate is at most the sampled spectral bound ``min_x -max Re eig J(x)``, which
-no constant metric can beat (a composition claiming more would be wrong).
+composed rate is at most the sampled spectral bound ``min_x -max Re eig J(x)`` of the
+interval form, which no constant metric of that system can beat.
+
+What agreement says about oscillators is limited: in the clock form the forcing does
+not depend on the radius, so the angle-to-(y, z) coupling that the hierarchical rule
+bounds for a rhythmic leaf is not there; for rhythmic leaves the cross-check confirms
+the transformation system and the radial contraction, not that coupling's bookkeeping.
 
 Tightness is reported next to it: the composition claims ``rate_fraction`` times its
 slowest part's rate, and no metric of the whole beats that part, so a monolithic rate
@@ -112,6 +117,9 @@ def interval_form_metric(composed: Certificate, dsys) -> list[list[Fraction]] | 
             k += 2
     if k != len(m):
         return None
+    dropped = [i for i in range(len(m)) if i not in keep]
+    if any(m[i][j] != 0 for i in dropped for j in range(len(m)) if j != i):
+        return None  # an x2 entry coupled to another state: not the block form
     return [[m[i][j] for j in keep] for i in keep]
 
 

@@ -144,6 +144,17 @@ def test_replaced_metric_of_a_given_metric_claim_is_invalid(tmp_path):
     assert v.status == "invalid" and "metric" in v.reasons[0]
 
 
+def test_a_zero_metric_with_a_huge_rate_is_invalid(general_cert):
+    """A singular metric satisfies J^T M + M J + 2 rate M <= 0 for every rate: the
+    checker's exact path for constant J and M must require M > 0 (found in review)."""
+    def zero(doc):
+        doc["metric"] = [[{"exact": "0", "float": 0.0}] * 2] * 2
+        doc["rate"] = {"exact": "1000", "float": 1000.0}
+
+    v = check_file(tampered(general_cert, zero))
+    assert v.status == "invalid", v.reasons
+
+
 @pytest.mark.parametrize("case", sorted(GENERAL_TAMPERS))
 def test_general_tampering_is_invalid(general_cert, case):
     v = check_file(tampered(general_cert, GENERAL_TAMPERS[case]))

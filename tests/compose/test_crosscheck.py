@@ -140,7 +140,7 @@ def _combination(tiny, which):
 def test_two_phase_combinations_agree(tiny, which):
     """The issue's cross-check: the general verifier proves the whole system, and its
     rate is at most the composed one over the rate fraction (plus 2 %)."""
-    r = monolithic_crosscheck(_combination(tiny, which), budget=6000)
+    r = monolithic_crosscheck(_combination(tiny, which), budget=8000)
     assert r.agrees, r.reason
     assert r.tight, (float(r.monolithic.rate), float(r.composed.rate))
     assert r.composed_metric_rate >= r.composed.rate

@@ -1,0 +1,91 @@
+"""Is the vector field one that contraction theory speaks about, on the region?
+
+Every proof here reads the Jacobian df/dx. That says nothing where f jumps in the state
+(CasADi differentiates sign, floor, a branch of if_else to 0: ``-x + 3 sign(x)`` has
+Jacobian -1 everywhere and is not contracting), and nothing where f is undefined
+(``log(z)`` for z < 0 has a finite derivative 1/z). Both are refused before any proof.
+
+Jumps in time only (a delayed start, a step window) are allowed: solutions stay
+absolutely continuous in t and the displacement dynamics see J(x, t) at each t.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from contraction.region import Box
+from contraction.system import System
+
+# operations that can jump, and which of their inputs they jump in
+_JUMPS = {ca.OP_FLOOR: (0,), ca.OP_CEIL: (0,), ca.OP_SIGN: (0,), ca.OP_LT: (0, 1),
+          ca.OP_LE: (0, 1), ca.OP_EQ: (0, 1), ca.OP_NE: (0, 1), ca.OP_NOT: (0,),
+          ca.OP_AND: (0, 1), ca.OP_OR: (0, 1), ca.OP_IF_ELSE_ZERO: (0,),
+          ca.OP_COPYSIGN: (1,), ca.OP_ATAN2: (0, 1)}
+_NAMES = {getattr(ca, k): k[3:].lower() for k in dir(ca) if k.startswith("OP_")}
+
+
+def state_jump(system: System) -> str | None:
+    """Name of an operation of f that may jump in the state, or None.
+
+    Taint analysis over f's instructions: a value depends on the state if an input
+    does; an operation from `_JUMPS` on such a value may make f discontinuous in x.
+    (Conservative: ``x * sign(x)`` is continuous but refused.)
+    """
+    fn = ca.Function("wp", [system.x, system.t], [system.f])
+    tainted: dict[int, bool] = {}
+    for k in range(fn.n_instructions()):
+        op = fn.instruction_id(k)
+        ins, outs = fn.instruction_input(k), fn.instruction_output(k)
+        if op == ca.OP_INPUT:
+            val = ins[0] == 0  # input 0 is x, input 1 is t
+        elif op == ca.OP_CONST:
+            val = False
+        elif op == ca.OP_OUTPUT:
+            continue
+        else:
+            flags = [tainted.get(i, False) for i in ins]
+            if op in _JUMPS and any(flags[j] for j in _JUMPS[op] if j < len(flags)):
+                return _NAMES.get(op, str(op))
+            val = any(flags)
+        tainted[outs[0]] = val
+    return None
+
+
+def field_problem(system: System, region: Box, t_range=None, budget: int = 256) -> str | None:
+    """Why f is not a field the proofs apply to on the region, or None.
+
+    Refuses a possible jump in the state, and f not proven finite (interval
+    enclosures with bisection, `budget` cells) on the region (and t_range).
+    """
+    op = state_jump(system)
+    if op is not None:
+        return (f"f may be discontinuous in the state (operation {op!r} on a state-dependent "
+                "value): contraction needs a continuous vector field")
+    from flint import arb  # noqa: F401 - the interval layer needs it
+
+    from contraction.branch_bound import prove_on_box
+    from contraction.fixed_metric import extended_box
+    from contraction.intervals import IntervalFunction, box_args
+
+    inputs = [system.x] + ([system.t] if not system.is_autonomous else [])
+    if not system.is_autonomous and t_range is None:
+        return None  # the callers refuse a time-varying system without t_range
+    ifun = IntervalFunction(system.f, inputs)
+    lo, hi = extended_box(system, region, t_range)
+
+    def finite(a, b):
+        for row in ifun(box_args(a, b)):
+            for lo_, hi_ in row:
+                if not (lo_.is_finite() and hi_.is_finite()):
+                    return False
+        return True
+
+    ok, _, cell = prove_on_box(finite, lo, hi, budget=budget)
+    if ok:
+        return None
+    where = np.round((np.asarray(cell[0]) + np.asarray(cell[1])) / 2, 6).tolist()
+    return f"f is not proven finite on the region (near {where}): is it defined there?"
+
+
+__all__ = ["field_problem", "state_jump"]
