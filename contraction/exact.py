@@ -57,13 +57,19 @@ def ldl_pivots(a: list[list[Fraction]]) -> list[Fraction] | None:
         if d <= 0:
             return None
         piv.append(d)
-        for i in range(k + 1, n):
-            if w[i][k] == 0:
-                continue
-            f = w[i][k] / d
-            for j in range(k + 1, n):
-                w[i][j] -= f * w[k][j]
+        _eliminate(w, k)
     return piv
+
+
+def _eliminate(w: list[list[Fraction]], k: int) -> None:
+    """Schur complement of the nonzero pivot w[k][k], in place (rows/cols > k)."""
+    n, d = len(w), w[k][k]
+    for i in range(k + 1, n):
+        if w[i][k] == 0:
+            continue
+        f = w[i][k] / d
+        for j in range(k + 1, n):
+            w[i][j] -= f * w[k][j]
 
 
 def is_positive_definite(a: list[list[Fraction]]) -> bool:
@@ -93,12 +99,7 @@ def is_positive_semidefinite(a: list[list[Fraction]]) -> bool:
             if any(w[k][j] != 0 for j in range(k + 1, n)):
                 return False
             continue
-        for i in range(k + 1, n):
-            if w[i][k] == 0:
-                continue
-            f = w[i][k] / d
-            for j in range(k + 1, n):
-                w[i][j] -= f * w[k][j]
+        _eliminate(w, k)
     return True
 
 

@@ -32,3 +32,24 @@ def test_eigen_and_condition_bounds_are_outward():
 def test_dyadic_rounding():
     v = to_dyadic(0.1, bits=30)
     assert v.denominator & (v.denominator - 1) == 0 and abs(float(v) - 0.1) < 1e-9
+
+
+def test_positive_semidefinite_decides_exactly():
+    from fractions import Fraction as F
+
+    import numpy as np
+
+    from contraction.exact import is_positive_semidefinite as psd
+
+    assert psd([[0]]) and psd([[1, 1], [1, 1]]) and psd([[0, 0], [0, 2]])
+    assert not psd([[-1]]) and not psd([[1, 2], [2, 1]]) and not psd([[0, 1], [1, 0]])
+    assert not psd([[1, 0], [1, 1]])  # not symmetric
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        n = int(rng.integers(1, 5))
+        b = rng.integers(-2, 3, (n, int(rng.integers(1, 5))))
+        a = b @ b.T
+        assert psd([[F(int(v)) for v in r] for r in a])  # Gram matrices: PSD, often singular
+        a[0, 0] -= 1
+        if np.linalg.eigvalsh(a).min() < -1e-9:
+            assert not psd([[F(int(v)) for v in r] for r in a])
