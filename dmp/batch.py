@@ -174,12 +174,14 @@ def initial_positions(primitive, p: np.ndarray) -> np.ndarray:
 
 
 # --- open loop with precomputed forcing --------------------------------------------------------
-def stage_features_function(primitive, dt: float, n_steps: int, time_scale: float = 1.0):
+def stage_features_function(primitive, dt: float, n_steps: int, time_scale: float = 1.0,
+                            with_phase: bool = False):
     """``cdmp_stage_features: phase0 -> Phi (N, 4 n_steps)``: features at every RK4 stage phase.
 
     The canonical system does not depend on (y, z), so RK4 on the phase alone
     visits exactly the stage phases of RK4 on the whole system; column
-    ``4 k + i`` holds the features at stage i of step k.
+    ``4 k + i`` holds the features at stage i of step k. `with_phase` adds a second
+    output, the phase after every step (n_phase, n_steps).
     """
     prim = primitive
     ph = ca.SX.sym("phase", prim.n_phase)
@@ -193,19 +195,24 @@ def stage_features_function(primitive, dt: float, n_steps: int, time_scale: floa
     r4 = prim.phase_rate(s4, time_scale)
     nxt = ph + dt / 6 * (r1 + 2 * r2 + 2 * r3 + r4)
     stages = ca.horzcat(*[feat(s) for s in (ph, s2, s3, s4)])
-    step = ca.Function("phase_step", [ph], [nxt, stages])
+    step = ca.Function("phase_step", [ph], [nxt, stages, nxt])
     acc = step.mapaccum("phase_acc", n_steps, 1)
     # phase0 stays an input: a constant graph would be folded into a huge literal source
     ph0 = ca.MX.sym("phase0", prim.n_phase)
-    _, Phi = acc(ph0)
+    _, Phi, phases = acc(ph0)
+    if with_phase:
+        return ca.Function("cdmp_stage_features_ph", [ph0], [Phi, phases], ["phase0"],
+                           ["phi", "phase"])
     return ca.Function("cdmp_stage_features", [ph0], [Phi], ["phase0"], ["phi"])
 
 
-def linear_rollout_function(primitive, dt: float, n_steps: int, time_scale: float = 1.0):
+def linear_rollout_function(primitive, dt: float, n_steps: int, time_scale: float = 1.0,
+                            full: bool = False):
     """``cdmp_linear_rk4: (yz0 (2n,), U (n, 4 n_steps)) -> y (n, n_steps)``.
 
     RK4 of the transformation system ``tau_k dy = z, tau_k dz = -alpha_z beta_z y
     - alpha_z z + u`` with the input given at every stage (column ``4 k + i``).
+    `full` returns (y, z) after every step, (2n, n_steps).
     """
     n, az, bz = primitive.n_dims, primitive.alpha_z, primitive.beta_z
     tau = primitive.tau * time_scale
@@ -220,11 +227,12 @@ def linear_rollout_function(primitive, dt: float, n_steps: int, time_scale: floa
     k3 = rate(yz + dt / 2 * k2, us[2])
     k4 = rate(yz + dt * k3, us[3])
     nxt = yz + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    step = ca.Function("linear_step", [yz, u], [nxt, nxt[:n]])
+    step = ca.Function("linear_step", [yz, u], [nxt, nxt if full else nxt[:n]])
     acc = step.mapaccum("linear_acc", n_steps, 1)
     yz0, U = ca.MX.sym("yz0", 2 * n), ca.MX.sym("U", n, 4 * n_steps)
     _, Y = acc(yz0, ca.reshape(U, 4 * n, n_steps))
-    return ca.Function("cdmp_linear_rk4", [yz0, U], [Y], ["yz0", "U"], ["y"])
+    return ca.Function("cdmp_linear_rk4_full" if full else "cdmp_linear_rk4", [yz0, U], [Y],
+                       ["yz0", "U"], ["y"])
 
 
 class OpenLoopRollout:
@@ -245,8 +253,9 @@ class OpenLoopRollout:
     modulation : keyword arguments of `Primitive.modulate`
     """
 
-    def __init__(self, primitive, dt: float, n_steps: int, **modulation):
+    def __init__(self, primitive, dt: float, n_steps: int, full: bool = False, **modulation):
         m = Modulated(primitive, **modulation)
+        self.full = full
         self.prim, self.n_steps, n = primitive, n_steps, primitive.n_dims
         az_bz = primitive.alpha_z * primitive.beta_z
         aR = m.scale * m.rotation
@@ -255,17 +264,18 @@ class OpenLoopRollout:
         self.yz0 = np.concatenate([aR @ primitive.y0 + m.offset,
                                    primitive.tau * aR @ primitive.yd0])
         self.y0 = self.yz0[:n].copy()
-        feats = stage_features_function(primitive, dt, n_steps, m.time_scale)
-        lin = linear_rollout_function(primitive, dt, n_steps, m.time_scale)
+        feats = stage_features_function(primitive, dt, n_steps, m.time_scale, with_phase=full)
+        lin = linear_rollout_function(primitive, dt, n_steps, m.time_scale, full=full)
         self.raw_phi, self.raw_lin = codegen.raw_function(feats), codegen.raw_function(lin)
         if self.raw_phi is None or self.raw_lin is None:
             raise RuntimeError("cdmp: the open-loop rollout needs a C compiler")
         # CasADi column-major (N, 4S) is numpy row-major (4S, N): Phi^T
         self.phiT = np.empty((4 * n_steps, primitive.n_basis))
         self.UT = np.empty((4 * n_steps, n))
-        self.Y = np.empty((n_steps, n))
+        self.Y = np.empty((n_steps, 2 * n if full else n))
         self.ph0 = np.asarray(primitive.phase_start(0.0, m.time_scale), dtype=float)
-        self.raw_phi.bind([self.ph0], [self.phiT])
+        self.phases = np.empty((n_steps, primitive.n_phase))
+        self.raw_phi.bind([self.ph0], [self.phiT, self.phases] if full else [self.phiT])
         self.raw_lin.bind([self.yz0, self.UT], [self.Y])
 
     def run(self) -> None:
@@ -276,4 +286,12 @@ class OpenLoopRollout:
 
     def positions(self) -> np.ndarray:
         """Positions after run(), shape (n_steps + 1, n)."""
-        return np.vstack([self.y0, self.Y])
+        return np.vstack([self.y0, self.Y[:, : self.prim.n_dims]])
+
+    def states(self) -> np.ndarray:
+        """All states (y, z, phase) after run() with ``full=True``, shape (n_steps + 1,
+        2 n + n_phase), in the layout of `dmp.compose.build`."""
+        if not self.full:
+            raise ValueError("states() needs OpenLoopRollout(..., full=True)")
+        first = np.concatenate([self.yz0, self.ph0])
+        return np.vstack([first, np.hstack([self.Y, self.phases])])

@@ -148,9 +148,54 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
     n_steps = max(1, round(t_end / dt))
     if n_steps > 50_000_000:
         raise InputError("rollout", "t_end", f"expected at most 5e7 steps, got {n_steps}")
+    if compiled and _open_loop_applies(node):
+        X = _open_loop_states(node, dsys, float(dt), n_steps)
+        if X is not None:
+            t = np.arange(n_steps + 1) * dt
+            return Trajectory(t, dsys.positions(X), dsys.velocities(X), X, True)
     fn, ran_compiled = cached_rollout_function(dsys.system, float(dt), n_steps, compiled)
     times = np.arange(n_steps) * dt
     X = np.asarray(fn(dsys.x0, times.reshape(1, -1)))
     X = np.hstack([dsys.x0.reshape(-1, 1), X]).T
     t = np.arange(n_steps + 1) * dt
     return Trajectory(t, dsys.positions(X), dsys.velocities(X), X, ran_compiled)
+
+
+# --- open loop: one primitive, forcing precomputed ---------------------------------------------
+# From this many weights (n_dims x n_basis) on, `dmp.batch.OpenLoopRollout` beats the
+# scalar-expanded product W^T psi of the generated right-hand side (docs/performance.md:
+# 0.82x of the C loop at (50, 60); 1.3x slower at (2, 50) and (6, 30)).
+OPEN_LOOP_MIN_WEIGHTS = 1000
+_open_memo: OrderedDict = OrderedDict()
+
+
+def _open_loop_applies(node) -> bool:
+    return (isinstance(node, Modulated) and node.t_offset == 0.0
+            and node.n_dims * node.primitive.n_basis >= OPEN_LOOP_MIN_WEIGHTS
+            and codegen.compiler() is not None)
+
+
+def _open_loop_states(node: Modulated, dsys: DMPSystem, dt: float, n_steps: int):
+    """All states of the RK4 rollout of one primitive by `dmp.batch.OpenLoopRollout`:
+    the same RK4 (the phase does not depend on (y, z)), or None to use the default path."""
+    from dmp.batch import OpenLoopRollout
+
+    key = (node.primitive.content_hash(), float(node.scale), node.rotation.tobytes(),
+           float(node.time_scale), node.offset.tobytes(), dt.hex(), n_steps)
+    ol = _open_memo.get(key)
+    if ol is None:
+        try:
+            ol = OpenLoopRollout(node.primitive, dt, n_steps, full=True, scale=node.scale,
+                                 rotation=node.rotation, time_scale=node.time_scale,
+                                 offset=node.offset)
+        except RuntimeError:  # no compiler after all: the default path decides
+            return None
+        _open_memo[key] = ol
+        if len(_open_memo) > _MEMO_SIZE:
+            _open_memo.popitem(last=False)
+    else:
+        _open_memo.move_to_end(key)
+    if not np.allclose(np.concatenate([ol.yz0, ol.ph0]), dsys.x0, rtol=1e-13, atol=1e-13):
+        return None  # a different initial state than the built system's: not this path
+    ol.run()
+    return ol.states().copy()
