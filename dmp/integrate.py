@@ -139,7 +139,6 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
     -------
     Trajectory with T = round(t_end / dt) + 1 samples.
     """
-    dsys = node if isinstance(node, DMPSystem) else build(node)
     if t_end is None:
         t_end = default_duration(node) if not isinstance(node, DMPSystem) else 1.0
     for name, v in (("dt", dt), ("t_end", t_end)):
@@ -149,10 +148,12 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
     if n_steps > 50_000_000:
         raise InputError("rollout", "t_end", f"expected at most 5e7 steps, got {n_steps}")
     if compiled and _open_loop_applies(node):
-        X = _open_loop_states(node, dsys, float(dt), n_steps)
+        X = _open_loop_states(node, float(dt), n_steps)
         if X is not None:
+            n, tau = node.n_dims, node.primitive.tau * node.time_scale
             t = np.arange(n_steps + 1) * dt
-            return Trajectory(t, dsys.positions(X), dsys.velocities(X), X, True)
+            return Trajectory(t, X[:, :n], X[:, n:2 * n] / tau, X, True)
+    dsys = node if isinstance(node, DMPSystem) else build(node)
     fn, ran_compiled = cached_rollout_function(dsys.system, float(dt), n_steps, compiled)
     times = np.arange(n_steps) * dt
     X = np.asarray(fn(dsys.x0, times.reshape(1, -1)))
@@ -175,10 +176,15 @@ def _open_loop_applies(node) -> bool:
             and codegen.compiler() is not None)
 
 
-def _open_loop_states(node: Modulated, dsys: DMPSystem, dt: float, n_steps: int):
+def _open_loop_states(node: Modulated, dt: float, n_steps: int):
     """All states of the RK4 rollout of one primitive by `dmp.batch.OpenLoopRollout`:
-    the same RK4 (the phase does not depend on (y, z)), or None to use the default path."""
+    the same RK4 (the phase does not depend on (y, z)), or None to use the default path.
+
+    No composed graph is built (that alone costs more than the rollout at (50, 60)); the
+    initial state is checked against the one `dmp.compose.build` would use.
+    """
     from dmp.batch import OpenLoopRollout
+    from dmp.compose import _initial
 
     key = (node.primitive.content_hash(), float(node.scale), node.rotation.tobytes(),
            float(node.time_scale), node.offset.tobytes(), dt.hex(), n_steps)
@@ -195,7 +201,9 @@ def _open_loop_states(node: Modulated, dsys: DMPSystem, dt: float, n_steps: int)
             _open_memo.popitem(last=False)
     else:
         _open_memo.move_to_end(key)
-    if not np.allclose(np.concatenate([ol.yz0, ol.ph0]), dsys.x0, rtol=1e-13, atol=1e-13):
+    y0, z0 = _initial(node, node.primitive.tau * node.time_scale, 1.0, 0.0)
+    x0 = np.concatenate([y0, z0, node.primitive.phase_start(0.0, node.time_scale)])
+    if not np.allclose(np.concatenate([ol.yz0, ol.ph0]), x0, rtol=1e-13, atol=1e-13):
         return None  # a different initial state than the built system's: not this path
     ol.run()
     return ol.states().copy()
