@@ -14,23 +14,23 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from contraction.branch_bound import prove_on_box
+from contraction.fixed_metric import extended_box
+from contraction.intervals import _OP_NAMES, DISCONTINUOUS, IntervalFunction, box_args
 from contraction.region import Box
 from contraction.system import System
 
-# operations that can jump, and which of their inputs they jump in
-_JUMPS = {ca.OP_FLOOR: (0,), ca.OP_CEIL: (0,), ca.OP_SIGN: (0,), ca.OP_LT: (0, 1),
-          ca.OP_LE: (0, 1), ca.OP_EQ: (0, 1), ca.OP_NE: (0, 1), ca.OP_NOT: (0,),
-          ca.OP_AND: (0, 1), ca.OP_OR: (0, 1), ca.OP_IF_ELSE_ZERO: (0,),
-          ca.OP_COPYSIGN: (1,), ca.OP_ATAN2: (0, 1)}
-_NAMES = {getattr(ca, k): k[3:].lower() for k in dir(ca) if k.startswith("OP_")}
+# of the operations that can jump (`intervals.DISCONTINUOUS`), those that jump in one
+# input only; the others jump in any of theirs
+_JUMPS_IN = {ca.OP_IF_ELSE_ZERO: (0,), ca.OP_COPYSIGN: (1,)}
 
 
 def state_jump(system: System) -> str | None:
     """Name of an operation of f that may jump in the state, or None.
 
     Taint analysis over f's instructions: a value depends on the state if an input
-    does; an operation from `_JUMPS` on such a value may make f discontinuous in x.
-    (Conservative: ``x * sign(x)`` is continuous but refused.)
+    does; an operation from `intervals.DISCONTINUOUS` on such a value may make f
+    discontinuous in x. (Conservative: ``x * sign(x)`` is continuous but refused.)
     """
     fn = ca.Function("wp", [system.x, system.t], [system.f])
     tainted: dict[int, bool] = {}
@@ -45,8 +45,9 @@ def state_jump(system: System) -> str | None:
             continue
         else:
             flags = [tainted.get(i, False) for i in ins]
-            if op in _JUMPS and any(flags[j] for j in _JUMPS[op] if j < len(flags)):
-                return _NAMES.get(op, str(op))
+            if op in DISCONTINUOUS and any(
+                    flags[j] for j in _JUMPS_IN.get(op, range(len(flags))) if j < len(flags)):
+                return _OP_NAMES.get(op, f"OP_{op}")[3:].lower()
             val = any(flags)
         tainted[outs[0]] = val
     return None
@@ -62,12 +63,6 @@ def field_problem(system: System, region: Box, t_range=None, budget: int = 256) 
     if op is not None:
         return (f"f may be discontinuous in the state (operation {op!r} on a state-dependent "
                 "value): contraction needs a continuous vector field")
-    from flint import arb  # noqa: F401 - the interval layer needs it
-
-    from contraction.branch_bound import prove_on_box
-    from contraction.fixed_metric import extended_box
-    from contraction.intervals import IntervalFunction, box_args
-
     inputs = [system.x] + ([system.t] if not system.is_autonomous else [])
     if not system.is_autonomous and t_range is None:
         return None  # the callers refuse a time-varying system without t_range

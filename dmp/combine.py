@@ -270,3 +270,24 @@ def _edge(t, a, b, after: float = -math.inf):
     if isinstance(t, ca.SX):
         return ca.if_else(t >= a, 1.0, 0.0)
     return 1.0 if t >= a else 0.0
+
+
+def node_key(node) -> tuple:
+    """Everything `dmp.compose.build` reads from a node tree, as a hashable key.
+
+    The built system is a deterministic function of it, so it keys the certificate as
+    well as the system's hash does, without building the graph (which costs more than a
+    rollout of a large primitive).
+    """
+    if isinstance(node, Modulated):
+        return ("m", node.primitive.content_hash(), node.primitive.name, float(node.scale),
+                node.rotation.tobytes(), float(node.time_scale), node.offset.tobytes(),
+                float(node.t_offset))
+    if isinstance(node, Parallel):
+        return ("p", tuple(map(float, node.weights)), float(node.t_offset),
+                tuple(node_key(c) for c in node.nodes))
+    if isinstance(node, Sequence):
+        return ("s", tuple(map(float, node.t_offsets)),
+                tuple(tuple(map(float, w)) for w in node.windows), float(node.t_offset),
+                tuple(node_key(c) for c in node.nodes))
+    raise TypeError(f"not a combination node: {type(node).__name__}")

@@ -11,7 +11,7 @@ import numpy as np
 
 from contraction.errors import InputError
 from dmp import codegen
-from dmp.combine import Modulated, Parallel, Sequence
+from dmp.combine import Modulated, Parallel, Sequence, node_key
 from dmp.compose import DMPSystem, build
 
 
@@ -82,15 +82,25 @@ def cached_rollout_function(system, dt: float, n_steps: int,
     """
     key = (codegen.function_hash(system.function()), float(dt).hex(), int(n_steps),
            bool(compiled))
-    hit = _memo.get(key)
-    if hit is None:
+
+    def make():
         fn = rollout_function(system, float(dt), int(n_steps))
-        hit = codegen.compile_function(fn) if compiled else (fn, False)
-        _memo[key] = hit
-        if len(_memo) > _MEMO_SIZE:
-            _memo.popitem(last=False)
-    else:
-        _memo.move_to_end(key)
+        return codegen.compile_function(fn) if compiled else (fn, False)
+
+    return _memoised(_memo, key, make)
+
+
+def _memoised(memo: OrderedDict, key, make):
+    """``memo[key]``, made by `make()` on a miss (None is not stored); LRU of _MEMO_SIZE."""
+    hit = memo.get(key)
+    if hit is not None:
+        memo.move_to_end(key)
+        return hit
+    hit = make()
+    if hit is not None:
+        memo[key] = hit
+        if len(memo) > _MEMO_SIZE:
+            memo.popitem(last=False)
     return hit
 
 
@@ -186,24 +196,20 @@ def _open_loop_states(node: Modulated, dt: float, n_steps: int):
     from dmp.batch import OpenLoopRollout
     from dmp.compose import _initial
 
-    key = (node.primitive.content_hash(), float(node.scale), node.rotation.tobytes(),
-           float(node.time_scale), node.offset.tobytes(), dt.hex(), n_steps)
-    ol = _open_memo.get(key)
-    if ol is None:
+    def make():
         try:
-            ol = OpenLoopRollout(node.primitive, dt, n_steps, full=True, scale=node.scale,
-                                 rotation=node.rotation, time_scale=node.time_scale,
-                                 offset=node.offset)
+            return OpenLoopRollout(node.primitive, dt, n_steps, full=True, scale=node.scale,
+                                   rotation=node.rotation, time_scale=node.time_scale,
+                                   offset=node.offset)
         except RuntimeError:  # no compiler after all: the default path decides
             return None
-        _open_memo[key] = ol
-        if len(_open_memo) > _MEMO_SIZE:
-            _open_memo.popitem(last=False)
-    else:
-        _open_memo.move_to_end(key)
+
+    ol = _memoised(_open_memo, (node_key(node), dt.hex(), n_steps), make)
+    if ol is None:
+        return None
     y0, z0 = _initial(node, node.primitive.tau * node.time_scale, 1.0, 0.0)
     x0 = np.concatenate([y0, z0, node.primitive.phase_start(0.0, node.time_scale)])
     if not np.allclose(np.concatenate([ol.yz0, ol.ph0]), x0, rtol=1e-13, atol=1e-13):
         return None  # a different initial state than the built system's: not this path
     ol.run()
-    return ol.states().copy()
+    return ol.states()  # a fresh array: the buffers stay with the memo

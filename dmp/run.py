@@ -5,7 +5,7 @@ from __future__ import annotations
 import warnings
 
 from dmp import integrate
-from dmp.combine import Modulated, Parallel, Sequence
+from dmp.combine import node_key
 from dmp.compose import DMPSystem
 from dmp.options import Options
 
@@ -14,27 +14,6 @@ _certs: dict = {}
 
 class UncertifiedError(RuntimeError):
     """The node has no valid certificate; the message says what failed."""
-
-
-def node_key(node) -> tuple:
-    """Everything `dmp.compose.build` reads from a node tree, as a hashable key.
-
-    The built system is a deterministic function of it, so it keys the certificate as
-    well as the system's hash does, without building the graph (which costs more than a
-    rollout of a large primitive).
-    """
-    if isinstance(node, Modulated):
-        return ("m", node.primitive.content_hash(), node.primitive.name, float(node.scale),
-                node.rotation.tobytes(), float(node.time_scale), node.offset.tobytes(),
-                float(node.t_offset))
-    if isinstance(node, Parallel):
-        return ("p", tuple(map(float, node.weights)), float(node.t_offset),
-                tuple(node_key(c) for c in node.nodes))
-    if isinstance(node, Sequence):
-        return ("s", tuple(map(float, node.t_offsets)),
-                tuple(tuple(map(float, w)) for w in node.windows), float(node.t_offset),
-                tuple(node_key(c) for c in node.nodes))
-    raise TypeError(f"not a combination node: {type(node).__name__}")
 
 
 def certificate_for(node, options: Options | None = None):
