@@ -6,10 +6,10 @@ Jacobian structure, and re-proves every stored number with exact rational
 arithmetic or interval (arb) enclosures:
 
 - DMP certificates: the transformation system's metric and rate exactly (its
-  Jacobian is constant); discrete phase rates exactly; oscillator rates by interval
-  bisection on the polar system (plus forward invariance and no equilibrium);
-  coupling bounds recomputed by ball arithmetic; each hierarchical node's 2x2
-  condition and block metric exactly.
+  Jacobian is constant); discrete phase rates exactly; oscillator radius rates and
+  the annulus' forward invariance exactly (polar form), and the zero coupling from an
+  oscillator radius symbolically; discrete coupling bounds recomputed by ball
+  arithmetic; each hierarchical node's 2x2 condition and block metric exactly.
 - General certificates: constant or state-dependent metrics re-proven on the
   stored region by interval bisection (`contraction.rate_cells`), the metric's
   positive definiteness included.
@@ -31,7 +31,7 @@ from contraction.errors import InputError
 from contraction.exact import eigen_bounds, is_positive_definite
 from dmp.options import annuli
 
-FORMAT, VERSION = "cdmp-certificate", 1
+FORMAT, VERSION = "cdmp-certificate", 2
 VALID, INVALID, STALE = "valid", "invalid", "stale"
 
 
@@ -98,8 +98,10 @@ def load_certificate(path) -> dict:
         raise InputError(path, "format", f"expected a cdmp certificate (\"format\": "
                          f"\"{FORMAT}\", as written by cdmp verify -o)")
     if doc.get("version") != VERSION or isinstance(doc.get("version"), bool):
+        old = isinstance(doc.get("version"), int) and 0 < doc["version"] < VERSION
         raise InputError(path, "version", f"expected certificate format version {VERSION}, "
-                         f"got {doc.get('version')!r}")
+                         f"got {doc.get('version')!r}" + (" (written by an older cdmp: run "
+                                                          "cdmp verify again)" if old else ""))
     if doc.get("kind") not in ("dmp", "general"):
         raise InputError(path, "kind", "expected 'dmp' or 'general'")
     return doc
@@ -173,29 +175,30 @@ def _check_dmp(doc, spec_path: Path, v: Verdict) -> None:
     if isinstance(st, str):
         raise _Invalid(f"structure: {st}")
     v.checks += st.checks
+    if any(lf.primitive.kind == "rhythmic" for lf in spec.plan.leaves()):
+        from dmp.structure import polar_coupling_checks
+
+        polar = polar_coupling_checks(spec.plan)
+        if isinstance(polar, str):
+            raise _Invalid(f"structure: {polar}")
+        v.checks += polar
     leaves = list(spec.plan.leaves())
     tau = transformation_tau(spec.plan, leaves[0].primitive.tau)
     ctx = _DMPContext(dsys, tau, opts, v, st)
     ctx.node(spec.plan, doc)
-    v.checks.append(f"{ctx.n_nodes} composition node(s) re-proven exactly; "
-                    f"{len(ctx.hopf)} oscillator rate(s) re-proven by intervals")
+    v.checks.append(f"{ctx.n_nodes} composition node(s) and {ctx.n_oscillators} oscillator "
+                    "radius rate(s) re-proven exactly")
 
 
-# Pure functions of their inputs, recomputed here (never read from the search's cache);
+# A pure function of its inputs, recomputed here (never read from the search's cache);
 # memoised within one process so that a gate over many certificates pays once.
-_HOPF_PROVEN: dict = {}
-
-
 @lru_cache(maxsize=512)
-def _coupling(kind, weights: bytes, shape, alpha_s, r_in, cells) -> Fraction:
+def _coupling(weights: bytes, shape, alpha_s, cells) -> Fraction:
     import numpy as np
 
-    from dmp.coupling import discrete_coupling_bound, rhythmic_coupling_bound
+    from dmp.coupling import discrete_coupling_bound
 
-    w = np.frombuffer(weights).reshape(shape)
-    if kind == "discrete":
-        return discrete_coupling_bound(w, alpha_s, cells)
-    return rhythmic_coupling_bound(w, r_in, cells)
+    return discrete_coupling_bound(np.frombuffer(weights).reshape(shape), alpha_s, cells)
 
 
 class _DMPContext:
@@ -204,7 +207,7 @@ class _DMPContext:
         self.structure = structure
         self.counter = 0
         self.trans = None  # (metric, rate) once verified
-        self.hopf: dict = {}
+        self.n_oscillators = 0
         self.n_nodes = 0
 
     # each node returns (phase metrics+rates, couplings) recomputed here
@@ -220,7 +223,7 @@ class _DMPContext:
             self.counter += 1
             self.transformation(kids[0])
             phase = self.phase(node, kids[1], label)
-            coupling = self.coupling(node, kids[1])
+            coupling = self.coupling(node)
             phases, couplings = [phase], [coupling]
         else:
             want = ("theorem:parallel_combination" if isinstance(node, Parallel) else
@@ -279,42 +282,28 @@ class _DMPContext:
         r_in, r_out = (stored.get("region") or {}).get("annulus", [None, None])
         if [r_in, r_out] not in annuli(self.opts.annulus, p.gamma):
             raise _Invalid(f"oscillator annulus {[r_in, r_out]} is not one the options allow")
-        region = {"annulus": [r_in, r_out], "states": [f"{label}.x1", f"{label}.x2"]}
+        region = {"annulus": [r_in, r_out], "states": [f"{label}.r"], "clock": f"{label}.theta"}
         if stored.get("region") != region:
             raise _Invalid(f"oscillator {label}: region edited")
-        if _fmat(stored.get("metric")) != [[1, 0], [0, 1]]:
-            raise _Invalid("oscillator metric is not the identity")
-        tau_k = float(p.tau * leaf.time_scale)  # the float the graph uses
-        self._reprove_hopf(p.gamma, tau_k, r_in, r_out, rate)
-        return ([[Fraction(1), Fraction(0)], [Fraction(0), Fraction(1)]], rate, True, region)
+        if _fmat(stored.get("metric")) != [[1]]:
+            raise _Invalid(f"oscillator {label}: the radius metric is not 1")
+        # exact: the graph is the Hopf form (structure check), whose radius has Jacobian
+        # gamma^2 - 3 r^2 in polar coordinates
+        from dmp.structure import hopf_radial_rate
 
-    def _reprove_hopf(self, gamma, tau_k, r_in, r_out, rate):
-        key = (gamma, tau_k, r_in, r_out)
-        self.hopf[key] = rate
-        if _HOPF_PROVEN.get(key, Fraction(-1)) >= rate:
-            return
-        from contraction.branch_bound import min_rate_over_box
-        from contraction.invariance import prove_forward_invariant, prove_no_equilibrium
-        from contraction.rate_cells import TransverseRate2D
-        from dmp.structure import hopf_polar
+        want, _ = hopf_radial_rate(p.gamma, r_in, r_out)
+        if not 0 < rate <= want:
+            raise _Invalid(f"oscillator {label}: rate {float(rate):.6g} is not proven by the "
+                           f"radius (exact 3 r_in^2 - gamma^2 = {float(want):.6g})")
+        self.n_oscillators += 1
+        return ([[Fraction(1)]], rate, True, region)
 
-        polar, box, metric = hopf_polar(gamma, tau_k, r_in, r_out)
-        ok, _ = prove_no_equilibrium(polar, box)
-        inv, _ = prove_forward_invariant(polar, box)
-        if not (ok and inv):
-            raise _Invalid("oscillator annulus: equilibrium or not forward invariant")
-        res = min_rate_over_box(TransverseRate2D(polar, metric, None), box.lower, box.upper,
-                                target=float(rate))
-        if res.bound is None or res.bound < rate:
-            raise _Invalid(f"oscillator rate {float(rate):.6g} does not re-prove on "
-                           f"[{r_in:g}, {r_out:g}]")
-        _HOPF_PROVEN[key] = res.bound
-
-    def coupling(self, leaf, stored_phase):
+    def coupling(self, leaf):
         p = leaf.primitive
-        r_in = stored_phase["region"]["annulus"][0] if p.kind == "rhythmic" else None
+        if p.kind == "rhythmic":
+            return Fraction(0)  # the forcing reads the angle only: checked on the polar form
         w = p.weights.astype(float)
-        b = _coupling(p.kind, w.tobytes(), w.shape, p.alpha_s, r_in, self.opts.coupling_cells)
+        b = _coupling(w.tobytes(), w.shape, p.alpha_s, self.opts.coupling_cells)
         return Fraction(float(leaf.scale)) * b
 
     def hierarchical(self, stored, phases, couplings):
@@ -324,9 +313,10 @@ class _DMPContext:
         k_stored = _frac(extra.get("coupling_bound"))
         m_t, l1 = self.trans
         l2 = min(r for _, r, _, _ in phases)
-        if not 0 < lam < min(l1, l2):
-            raise _Invalid(f"node rate {float(lam)} not in (0, min of its parts' rates)")
         need = sum((x * x for x in couplings), Fraction(0)) / self.tau**2  # k^2, recomputed
+        # the minimum itself is proven only without coupling (independent parts)
+        if not (0 < lam < min(l1, l2) or (need == 0 == k_stored and lam == min(l1, l2) > 0)):
+            raise _Invalid(f"node rate {float(lam)} not in (0, min of its parts' rates)")
         # the stored bound must agree with ours (to round-off of a re-learned primitive);
         # the condition itself is checked with the larger of the two, so it stays sound
         if k_stored < 0 or k_stored * k_stored < need * (1 - Fraction(1, 10**6)):

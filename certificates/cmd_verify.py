@@ -27,7 +27,7 @@ from certificates.validate import load_mapping
 NAME = "verify"
 HELP = ("prove contraction (or transverse contraction) of a spec over its region; "
         "exit 0 certified, 1 not certified or claim refuted, 2 bad input")
-FORMAT, FORMAT_VERSION = "cdmp-certificate", 1
+FORMAT, FORMAT_VERSION = "cdmp-certificate", 2
 OPTIONAL_KWARGS = ("cond_bound", "budget", "degree")
 
 

@@ -188,7 +188,8 @@ def hierarchical_combination(driven: Certificate, driver: Certificate, coupling,
     ``l < min(l1, l2)`` and ``4 c (l1 - l)(l2 - l) >= k^2``:
     with ``u_i = |Theta_i dx_i|``, ``d/dt (u1^2 + c u2^2) <= -2 l1 u1^2 + 2 k u1 u2 -
     2 c l2 u2^2 <= -2 l (u1^2 + c u2^2)`` exactly when the 2x2 matrix
-    ``[[2(l1 - l), -k], [-k, 2c(l2 - l)]]`` is positive semidefinite.
+    ``[[2(l1 - l), -k], [-k, 2c(l2 - l)]]`` is positive semidefinite. Without coupling
+    (k = 0) that holds at ``l = min(l1, l2)`` with c = 1: the independent combination.
 
     With a transverse-contracting driver (the paper's Remark 2) the same pointwise bound holds
     for displacements whose driver part is transverse to the driver's flow.
@@ -202,8 +203,9 @@ def hierarchical_combination(driven: Certificate, driver: Certificate, coupling,
         It is converted to the metric norms with exact eigenvalue bounds:
         ``k = sqrt(lambda_max(M1) / lambda_min(M2)) * coupling``.
     rate : Fraction, optional
-        The rate to prove (< min(l1, l2)); default ``rate_fraction * min(l1, l2)``.
-        Closer to the minimum costs a larger c, so a larger cond(M).
+        The rate to prove (< min(l1, l2)); default ``rate_fraction * min(l1, l2)``, or
+        ``min(l1, l2)`` itself when the coupling is zero. Closer to the minimum costs a
+        larger c, so a larger cond(M).
     """
     method = "theorem:hierarchical_combination"
     kids = [driven, driver]
@@ -216,10 +218,6 @@ def hierarchical_combination(driven: Certificate, driver: Certificate, coupling,
                      "transversally)", kids, method)
     l1, l2 = Fraction(driven.rate), Fraction(driver.rate)
     lmin = min(l1, l2)
-    lam = Fraction(rate) if rate is not None else Fraction(rate_fraction) * lmin
-    if not 0 < lam < lmin:
-        return _fail(prop, region, f"rate {float(lam):g} must lie in (0, min(l1, l2) = "
-                     f"{float(lmin):g})", kids, method)
     coupling = Fraction(coupling)
     if coupling < 0:
         return _fail(prop, region, "coupling bound must be >= 0", kids, method)
@@ -229,6 +227,14 @@ def hierarchical_combination(driven: Certificate, driver: Certificate, coupling,
     if lo2 <= 0:
         return _fail(prop, region, "driver metric not positive definite", kids, method)
     k2 = hi1 / lo2 * coupling**2  # k^2, exactly (no square root needed)
+    if rate is not None:
+        lam = Fraction(rate)
+    else:
+        lam = lmin if k2 == 0 else Fraction(rate_fraction) * lmin
+    # without coupling the parts are independent and min(l1, l2) itself is proven
+    if not (0 < lam < lmin or (k2 == 0 and lam == lmin > 0)):
+        return _fail(prop, region, f"rate {float(lam):g} must lie in (0, min(l1, l2) = "
+                     f"{float(lmin):g}) (or equal it without coupling)", kids, method)
     c = k2 / (4 * (l1 - lam) * (l2 - lam)) if k2 > 0 else Fraction(1)
     c = _round_up(c)
     # re-check the 2x2 condition exactly with the rounded c

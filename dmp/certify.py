@@ -12,12 +12,16 @@ prove each part once and combine:
 - discrete phase: ``tau k ds = -alpha_s s`` (or the hold form before a delayed
   start), Jacobian ``-alpha_s/(tau k)`` for all s and t: rate ``alpha_s/(tau k)``
   exactly, metric 1, on [0, 1] which is forward invariant;
-- rhythmic phase: the Andronov-Hopf oscillator with metric I in its own
-  (Cartesian) coordinates, i.e. ``diag(1, r^2)`` in polar coordinates, checked
-  by intervals on an annulus ``[r_in, r_out]`` (transverse contraction);
-- coupling: a rigorous bound of ``||dF/dphase||`` (`dmp.coupling`), times the
-  modulation scale and the weights (parallel) or the activation bound 1
-  (sequence: activations lie in [0, 1] for all t);
+- rhythmic phase: the Andronov-Hopf oscillator in polar coordinates, its angle a
+  clock (its rate ``1/(tau k)`` depends on no state) and its radius contracting at
+  ``3 r_in^2 - gamma^2`` on an annulus ``[r_in, r_out]``, exactly (transverse
+  contraction: the certificate is stated in the coordinates (y, z, s_j, r_k), for
+  every value of the oscillator angles);
+- coupling: a rigorous bound of ``||dF/ds||`` for a discrete phase (`dmp.coupling`),
+  times the modulation scale and the weights (parallel) or the activation bound 1
+  (sequence: activations lie in [0, 1] for all t); zero for an oscillator, whose
+  forcing reads the angle only (checked on the polar form,
+  `dmp.structure.polar_coupling_checks`);
 - the phases are independent of each other (block-diagonal), and the hierarchical
   combination builds the explicit block metric and its rate.
 """
@@ -33,16 +37,20 @@ from contraction import compose
 from contraction.certificate import CERTIFIED, NOT_CERTIFIED, Certificate
 from contraction.errors import InputError
 from contraction.exact import sqrt_up
-from contraction.given_metric import check_metric
-from contraction.invariance import prove_forward_invariant
 from contraction.prove import prove_contraction
 from contraction.region import Box
 from dmp import cache
 from dmp.combine import Modulated, Parallel, Sequence
 from dmp.compose import build, shared_constants, transformation_tau
-from dmp.coupling import discrete_coupling_bound, rhythmic_coupling_bound, rotation_norm_bound
+from dmp.coupling import discrete_coupling_bound, rotation_norm_bound
 from dmp.options import Options, annuli
-from dmp.structure import hopf_polar, node_region, structure_checks, transformation_1d
+from dmp.structure import (
+    hopf_radial_rate,
+    node_region,
+    polar_coupling_checks,
+    structure_checks,
+    transformation_1d,
+)
 
 
 def _fraction(v: float) -> Fraction:
@@ -90,75 +98,59 @@ def discrete_phase_certificate(rate: Fraction, label: str) -> Certificate:
                        extra={"label": label})
 
 
-@lru_cache(maxsize=64)
-def _hopf_polar_certificate(gamma: float, tau_k: float, r_in: float, r_out: float
-                            ) -> Certificate:
-    polar, region, metric = hopf_polar(gamma, tau_k, r_in, r_out)
-    cert = check_metric(polar, region, metric, "transverse_contraction")
-    inv, detail = prove_forward_invariant(polar, region)
-    if cert.certified and not inv:  # the coupling bound needs the phase to stay in the annulus
-        return Certificate(property=cert.property, status=NOT_CERTIFIED, region=cert.region,
-                           reason=f"annulus not proven forward invariant: {detail}",
-                           method=cert.method, checks=cert.checks)
-    return cert
+def rhythmic_phase_certificate(gamma: float, label: str, annulus=(0.8, 1.5),
+                               shrink_steps: int = 5) -> Certificate:
+    """Transverse contraction of the oscillator: its radius contracts, its angle is a clock.
 
-
-def rhythmic_phase_certificate(gamma: float, tau_k: float, label: str,
-                               annulus=(0.8, 1.5), shrink_steps: int = 5) -> Certificate:
-    """Transverse contraction of the oscillator with metric I on an annulus.
-
-    The identity metric contracts transversally only where the flow is not too
-    radial: a slow oscillator (large tau k) needs an annulus closer to its limit
-    cycle. We try `annulus` (fractions of gamma) and, if it fails, halve its
-    distance to the cycle up to `shrink_steps` times; the region proven is the one
-    reported. (The phase starts on the cycle and stays there, so any annulus
-    around it is forward invariant and contains the movement.)
+    In polar coordinates (`dmp.structure.hopf_radial_rate`) the angle advances at
+    ``1/(tau k)`` whatever the state, so the directions transverse to the limit cycle
+    are the radius, which contracts with metric 1 at rate ``3 r_in^2 - gamma^2`` on a
+    forward-invariant annulus ``[r_in, r_out]``, exactly. The rate does not depend on
+    the period. We try `annulus` (fractions of gamma) and, if its inner radius is too
+    small (``r_in <= gamma / sqrt(3)``), halve its distance to the cycle up to
+    `shrink_steps` times; the region proven is the one reported.
     """
-    polar = None
-    for a_in, a_out in annuli(annulus, 1.0, shrink_steps):
-        r_in, r_out = a_in * gamma, a_out * gamma
-        polar = _hopf_polar_certificate(gamma, tau_k, r_in, r_out)
-        if polar.certified:
+    for r_in, r_out in annuli(annulus, gamma, shrink_steps):
+        rate, checks = hopf_radial_rate(gamma, r_in, r_out)
+        if rate > 0:
             break
-    region = {"annulus": [r_in, r_out], "states": [f"{label}.x1", f"{label}.x2"]}
-    if not polar.certified:
+    why = checks[0] if len(checks) == 1 else \
+        f"3 r_in^2 - gamma^2 = {float(rate):.3g} at r_in = {r_in:g}"
+    region = {"annulus": [r_in, r_out], "states": [f"{label}.r"], "clock": f"{label}.theta"}
+    if rate <= 0:
         return Certificate(property="transverse_contraction", status=NOT_CERTIFIED,
-                           region=region, reason=f"oscillator {label}: {polar.reason}",
-                           children=[polar], method="given-metric (polar)")
-    return Certificate(property="transverse_contraction", status=CERTIFIED, rate=polar.rate,
-                       metric=[[Fraction(1), Fraction(0)], [Fraction(0), Fraction(1)]],
-                       cond=1.0, region=region, method="given-metric (polar)",
-                       checks=["metric I in (x1, x2) equals diag(1, r^2) in polar (r, theta)",
-                               f"annulus {r_in:g} <= r <= {r_out:g}", *polar.checks],
-                       timings=polar.timings, children=[polar],
+                           region=region, method="exact:polar-radius",
+                           reason=f"oscillator {label}: no annulus tried contracts radially "
+                           f"(needs gamma/sqrt(3) < r_in < gamma): {why}")
+    return Certificate(property="transverse_contraction", status=CERTIFIED, rate=rate,
+                       metric=[[Fraction(1)]], cond=1.0, region=region,
+                       method="exact:polar-radius", checks=checks,
                        extra={"label": label, "r_in": r_in})
 
 
 @lru_cache(maxsize=256)
-def _coupling(prim_hash: str, kind: str, weights_key: bytes, shape, alpha_s, r_in, cells):
-    key = f"{prim_hash}|{kind}|{alpha_s!r}|{r_in!r}|{cells}"
+def _coupling(prim_hash: str, weights_key: bytes, shape, alpha_s, cells) -> Fraction:
+    key = f"{prim_hash}|discrete|{alpha_s!r}|{cells}"
     hit = cache.get("coupling", key)
     if hit is not None:
         return Fraction(hit)
     w = np.frombuffer(weights_key).reshape(shape)
-    if kind == "discrete":
-        b = discrete_coupling_bound(w, alpha_s, cells)
-    else:
-        b = rhythmic_coupling_bound(w, r_in, cells)
+    b = discrete_coupling_bound(w, alpha_s, cells)
     cache.put("coupling", key, f"{b.numerator}/{b.denominator}")
     return b
 
 
-def leaf_coupling(leaf: Modulated, opts: Options, r_in: float | None = None) -> Fraction:
+def leaf_coupling(leaf: Modulated, opts: Options) -> Fraction:
     """Rigorous bound of ``||d(a R p)/dphase||_2 = a ||dF/dphase||_2``.
 
-    `r_in` is the inner radius of a rhythmic phase's proven annulus.
+    Zero for a rhythmic leaf: in the certificate's coordinates its phase state is the
+    radius, which the forcing does not read (`dmp.structure.polar_coupling_checks`).
     """
     p = leaf.primitive
-    r_in = opts.annulus[0] * p.gamma if r_in is None else r_in
+    if p.kind == "rhythmic":
+        return Fraction(0)
     w = np.ascontiguousarray(p.weights, float)
-    b = _coupling(p.content_hash(), p.kind, w.tobytes(), w.shape, p.alpha_s, r_in,
-                  opts.coupling_cells)
+    b = _coupling(p.content_hash(), w.tobytes(), w.shape, p.alpha_s, opts.coupling_cells)
     return _fraction(leaf.scale) * rotation_norm_bound(leaf.rotation) * b
 
 
@@ -183,6 +175,13 @@ def certify(node, opts: Options | None = None, progress=None) -> Certificate:
     if isinstance(structure, str):
         return Certificate(property="contraction", status=NOT_CERTIFIED, region={},
                            reason=f"structure: {structure}", method="theorem:preconditions")
+    if any(lf.primitive.kind == "rhythmic" for lf in node.leaves()):
+        polar = polar_coupling_checks(node)
+        if isinstance(polar, str):
+            return Certificate(property="transverse_contraction", status=NOT_CERTIFIED,
+                               region={}, reason=f"structure: {polar}",
+                               method="theorem:preconditions")
+        structure.checks = structure.checks + polar
     trans = transformation_certificate(alpha_z, beta_z, tau, node.n_dims, opts.cond_bound)
     if not trans.certified:
         return Certificate(property="contraction", status=NOT_CERTIFIED, region={},
@@ -205,12 +204,11 @@ def _node(node, trans, tau, opts, counter, tick, rates):
         idx = next(counter)
         p = node.primitive
         label = f"{idx}:{p.name or p.kind}"
-        tau_k = p.tau * node.time_scale
         if p.kind == "discrete":
             phase = discrete_phase_certificate(rates[label], label)
         else:
-            phase = rhythmic_phase_certificate(p.gamma, tau_k, label, opts.annulus)
-        coupling = leaf_coupling(node, opts, phase.extra.get("r_in"))
+            phase = rhythmic_phase_certificate(p.gamma, label, opts.annulus)
+        coupling = leaf_coupling(node, opts)
         tick(idx + 1, label)
         return _combine(trans, [phase], [coupling], tau, opts, "primitive", label, [phase])
     if isinstance(node, Parallel):

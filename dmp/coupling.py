@@ -115,49 +115,6 @@ def _quad_diff(hk, ck, hi, ci, s0, s1) -> arb:
     return out
 
 
-def rhythmic_coupling_bound(weights: np.ndarray, r_min: float,
-                            cells: int = DEFAULT_CELLS) -> Fraction:
-    """Rigorous upper bound of ``sup ||dF/dx||_2`` over the annulus ``r >= r_min``.
-
-    ``F`` depends on the phase angle only, ``F = sum_i w_i q_i(phi)`` with
-    ``a_i = h cos(phi - c_i)``, so ``dF/dx = F'(phi) (-sin phi, cos phi)/r`` and
-    ``||dF/dx|| <= sup_phi ||F'(phi)|| / r_min``;
-    ``F' = sum_i w_i q_i (a_i' - abar')``, ``a_i' = -h sin(phi - c_i)``.
-
-    Parameters
-    ----------
-    weights : ndarray, shape (N, n)
-    r_min : float > 0
-        Inner radius of the oscillator's region.
-    """
-    if not r_min > 0:
-        raise ValueError("r_min must be > 0")
-    c, h = basis.von_mises_centres(weights.shape[0])
-    dw = _weight_differences(weights)
-    # overlap the period's ends slightly: float(2 pi) is below 2 pi
-    edges = np.linspace(-1e-9, 2.0 * math.pi + 1e-9, cells + 1)
-    best = 0.0
-    for p0, p1 in zip(edges[:-1], edges[1:], strict=True):
-        phi = _iv(p0, p1)
-        mid = 0.5 * (p0 + p1)
-        k = int(np.argmin(np.abs(np.angle(np.exp(1j * (c - mid))))))
-        # a_i - a_k = h (cos(phi - c_i) - cos(phi - c_k)) = -2h sin(phi - m) sin(d)
-        # with m = (c_i + c_k)/2, d = (c_k - c_i)/2: one phi-dependent factor, no
-        # dependency blow-up
-        diffs = []
-        for i in range(len(c)):
-            m = (arb(c[i]) + arb(c[k])) / 2
-            d = (arb(c[k]) - arb(c[i])) / 2
-            diffs.append(-2 * arb(h[i]) * (phi - m).sin() * d.sin())
-        q = _q_upper(diffs)
-        da = [abs(arb(h[i]) * (phi - arb(c[i])).sin()) for i in range(len(c))]
-        dbar = sum((qi * dai for qi, dai in zip(q, da, strict=True)), arb(0))
-        # sum_i q_i (a_i' - abar') = 0, so F' = sum_i (w_i - w_k) q_i (a_i' - abar')
-        total = sum((dw[k][i] * q[i] * (da[i] + dbar) for i in range(len(c))), arb(0))
-        best = max(best, _upper(total))
-    return _round_up(best / r_min * (1 + 1e-12))
-
-
 def _weight_differences(weights) -> list[list[arb]]:
     """``||w_i - w_k||_2`` upper bounds for all pairs, shape (N, N) as arb."""
     n = weights.shape[0]

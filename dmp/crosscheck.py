@@ -25,22 +25,24 @@ phase pairs on that relation (the ones the motion visits), not the whole torus t
 composition's certificate covers. Oscillators of different periods are not supported.
 
 Agreement means, all of: the composition's own block metric proves the composed rate
-on the whole system (re-proven here by intervals, without the theorems); the general
-verifier, searching its own metric, proves contraction of the whole system; and the
-composed rate is at most the sampled spectral bound ``min_x -max Re eig J(x)`` of the
-interval form, which no constant metric of that system can beat.
+on the whole system (re-proven here by intervals, without the theorems, to within
+`rel_tol`: a rate that is exactly the infimum over the region, like an oscillator's
+radius rate ``3 r_in^2 - gamma^2`` at the annulus' edge, is approached by intervals
+from below and never reached); the general verifier, searching its own metric, proves
+contraction of the whole system; and the composed rate is at most the sampled spectral
+bound ``min_x -max Re eig J(x)`` of the interval form, which no constant metric of that
+system can beat.
 
-What agreement says about oscillators is limited: in the clock form the forcing does
-not depend on the radius, so the angle-to-(y, z) coupling that the hierarchical rule
-bounds for a rhythmic leaf is not there; for rhythmic leaves the cross-check confirms
-the transformation system and the radial contraction, not that coupling's bookkeeping.
+The composition's certificate is stated in these same coordinates (an oscillator's
+phase state is its radius, its angle a clock), so its metric applies unchanged. What
+the cross-check cannot test for oscillators is the zero coupling itself: it is built
+into the interval form (the forcing reads the clock), and `dmp.certify` checks it on
+that form symbolically (`dmp.structure.polar_coupling_checks`).
 
 Tightness is reported next to it: the composition claims ``rate_fraction`` times its
-slowest part's rate, and no metric of the whole beats that part, so a monolithic rate
-above ``composed / rate_fraction`` (plus a tolerance) means a part's certificate is
-conservative. It is, for oscillators: the composition needs a constant Cartesian
-metric, and the oscillator's transverse rate in the identity metric on the annulus is
-below the radial rate the polar clock form sees (docs/certify.md, "Cross-check").
+slowest part's rate (all of it when no discrete phase couples in), and no metric of
+the whole beats that part, so a monolithic rate above ``composed / rate_fraction``
+(plus a tolerance) means a part's certificate is conservative.
 """
 
 from __future__ import annotations
@@ -96,31 +98,13 @@ class CrossCheck:
 def interval_form_metric(composed: Certificate, dsys) -> list[list[Fraction]] | None:
     """The composition's block metric in the states of the interval form.
 
-    A discrete phase keeps its entry; an oscillator's block ``c I`` (Cartesian) is
-    ``c diag(1, r^2)`` in polar coordinates, of which the radius keeps ``c`` (the
-    angle is the clock there). None if the metric does not have that block form.
+    The certificate is stated in the interval form's own coordinates (y, z, s_j, r_k),
+    in the same order, so this is its metric; None without one of that size.
     """
     m = composed.metric
-    if not composed.certified or not m:
+    if not composed.certified or not m or len(m) != dsys.system.n:
         return None
-    m = [[Fraction(v) for v in row] for row in m]
-    n2 = 2 * dsys.n_dims
-    keep, k = list(range(n2)), n2
-    for _label, leaf, _sl, _start in dsys.leaves:
-        if leaf.primitive.kind == "discrete":
-            keep.append(k)
-            k += 1
-        else:
-            if not (m[k][k] == m[k + 1][k + 1] and m[k][k + 1] == 0 == m[k + 1][k]):
-                return None
-            keep.append(k)
-            k += 2
-    if k != len(m):
-        return None
-    dropped = [i for i in range(len(m)) if i not in keep]
-    if any(m[i][j] != 0 for i in dropped for j in range(len(m)) if j != i):
-        return None  # an x2 entry coupled to another state: not the block form
-    return [[m[i][j] for j in keep] for i in keep]
+    return [[Fraction(v) for v in row] for row in m]
 
 
 def switch_times(node, start: float = 0.0) -> list[float]:
@@ -174,6 +158,13 @@ def _t_range(node, dsys):
     return (0.0, t_end + period), ""
 
 
+def _claimed_fraction(composed: Certificate, opts: Options) -> Fraction:
+    """The fraction of its slowest part's rate a composition claims: all of it without
+    coupling (`contraction.compose.hierarchical_combination`), else `rate_fraction`."""
+    k = (composed.extra or {}).get("coupling_bound")
+    return Fraction(1) if k is not None and Fraction(k) == 0 else Fraction(opts.rate_fraction)
+
+
 def spectral_bound(system, region: Box, t_range=None, n: int = 400, seed: int = 0) -> float:
     """Sampled ``min -max Re eig J``: no constant metric proves a higher rate there."""
     rng = np.random.default_rng(seed)
@@ -206,7 +197,7 @@ def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
     budget : int
         Cell evaluations of the interval proof.
     rel_tol : float
-        Relative slack of the rate comparison.
+        Relative slack of the rate comparisons (interval re-proof and tightness).
 
     Returns
     -------
@@ -255,7 +246,7 @@ def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
                      composed_metric_rate=given)
     if not composed.certified:
         out.reason = f"the composition is not certified: {composed.reason}"
-    elif given is None or given < Fraction(composed.rate):
+    elif given is None or given < Fraction(composed.rate) * (1 - Fraction(rel_tol)):
         out.reason = ("the composition's metric does not prove its rate on the whole "
                       f"system (interval bound {None if given is None else float(given)})")
     elif not mono.certified:
@@ -266,7 +257,8 @@ def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
     else:
         out.agrees = True
     if composed.certified and mono.certified:
-        limit = Fraction(composed.rate) / Fraction(opts.rate_fraction) * Fraction(1 + rel_tol)
+        limit = Fraction(composed.rate) / _claimed_fraction(composed, opts) * \
+            (1 + Fraction(rel_tol))
         out.tight = Fraction(mono.rate) <= limit
     return out
 

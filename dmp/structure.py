@@ -108,6 +108,56 @@ def hopf_polar(gamma: float, tau_k: float, r_in: float, r_out: float):
     return polar, region, ca.diag(ca.vertcat(1, r**2))
 
 
+def hopf_radial_rate(gamma: float, r_in: float, r_out: float) -> tuple[Fraction, list[str]]:
+    """Exact contraction rate of the oscillator's radius on ``[r_in, r_out]``, and why.
+
+    In polar coordinates the Andronov-Hopf form of `dmp.canonical.hopf_rate` is
+    ``dr/dt = r (g - r^2)``, ``dtheta/dt = 1/(tau k)`` with ``g`` the float
+    ``gamma**2`` the graph uses. The angle's rate depends on no state, so the angle is
+    a clock and the radius a scalar system with Jacobian ``g - 3 r^2``: it contracts
+    with metric 1 at rate ``min (3 r^2 - g) = 3 r_in^2 - g`` (r_in >= 0), exactly. The
+    annulus is forward invariant when ``r_in^2 < g < r_out^2`` (dr/dt > 0 at r_in, < 0 at
+    r_out). Returns (rate, checks); the rate is <= 0 when no contraction is proven.
+    """
+    g = Fraction(float(gamma) ** 2)
+    lo, hi = Fraction(float(r_in)), Fraction(float(r_out))
+    if not (0 <= lo and lo * lo < g < hi * hi):
+        return Fraction(0), [f"annulus [{r_in:g}, {r_out:g}] does not contain the limit "
+                             f"cycle r = {gamma:g} strictly inside"]
+    rate = 3 * lo * lo - g
+    return rate, ["polar form: dr/dt = r (gamma^2 - r^2), dtheta/dt = 1/(tau k) (the angle "
+                  "is a clock: its rate depends on no state)",
+                  f"radius Jacobian gamma^2 - 3 r^2 <= -(3 r_in^2 - gamma^2) = "
+                  f"-{float(rate):.6g} on [{r_in:g}, {r_out:g}], exact (rationals)",
+                  "annulus forward invariant: r_in^2 < gamma^2 < r_out^2, exact"]
+
+
+def polar_coupling_checks(node) -> list[str] | str:
+    """The forcing does not react to any oscillator's radius: checked on the polar form.
+
+    `dmp.compose.build(node, form="interval")` is the composed system in the
+    coordinates (y, z, s_j, r_k) with each oscillator angle a clock; the features of a
+    rhythmic leaf are those of `dmp.basis.von_mises_features`, which depend on the
+    state (x1, x2) only through ``cos(phi - c) = (x1 cos c + x2 sin c) / r``, i.e. on
+    the angle. This checks, symbolically, that in that form no state's rate depends on
+    a radius except the radius' own: the coupling from an oscillator to the
+    transformation system is zero there. Returns the checks, or why it fails.
+    """
+    from dmp.compose import build
+
+    dsys = build(node, form="interval")
+    f, x = dsys.system.f, dsys.system.x
+    for label, leaf, sl, _start in dsys.leaves:
+        if leaf.primitive.kind != "rhythmic":
+            continue
+        for i in range(f.numel()):
+            if not sl.start <= i < sl.stop and ca.depends_on(f[i], x[sl]):
+                return (f"state {dsys.system.names[i]} depends on the radius of oscillator "
+                        f"{label} in the polar form")
+    return ["polar form (exact, symbolic): no state's rate depends on an oscillator radius "
+            "but that radius' own (the forcing reads the angle only): zero coupling"]
+
+
 def node_region(phases) -> dict:
     """The region a composition node's certificate covers: (y, z) anywhere (the system
     is linear there), each canonical state in its own region."""

@@ -49,7 +49,6 @@ def _certify_time(prims, clear_memo=True):
     if clear_memo:
         c._coupling.cache_clear()
         c.transformation_certificate.cache_clear()
-        c._hopf_polar_certificate.cache_clear()
     t0 = time.perf_counter()
     cert = c.certify(_node(prims))
     return time.perf_counter() - t0, cert

@@ -179,11 +179,7 @@ def panels() -> list[Panel]:
                       "same time scale"),
         _weight_panel("fig2b", "parallel A (time scale 0.25) + heart (time scale 6)", "A",
                       "heart", {"time_scale": 0.25}, {"time_scale": 6.0}, 6 * PERIOD,
-                      "mixed time scales (A 0.25, heart 6); the slow oscillator is "
-                      "transversely contracting only on a narrower annulus",
-                      # on the default annulus [0.8, 1.5] the proven rate at time scale 6
-                      # is negative (-0.135); [0.9, 1.2] is forward invariant as well
-                      {"annulus": [0.9, 1.2]}),
+                      "mixed time scales (A 0.25, heart 6)"),
         _weight_panel("fig2c", "parallel heart + circle, weights w and 1 - w", "heart",
                       "circle", {}, {}, 2 * PERIOD, "same time scale"),
     ]

@@ -16,6 +16,8 @@ EXPECTED = {
     "discrete_canonical": (0, "certified", True, (1.0, 1.0)),
     "hopf_design_example": (1, "refuted", False, (0.30, 0.32)),
     "hopf_identity_annulus": (0, "certified", None, (0.75, 0.774)),
+    # the exact infimum 3 * 0.8**2 - 1 = 0.92 is approached, never passed
+    "hopf_radius": (0, "certified", None, (0.91, 0.92)),
     "transformation_cond_1e4": (0, "certified", True, (37.0, 37.5)),
     "transformation_eigenvalue_rate": (1, "not certified", False, (45.0, 50.0)),
 }

@@ -95,6 +95,13 @@ DMP_TAMPERS = {
         rate=bump(d["children"][1]["children"][1]["rate"], Fraction(3))),
     "oscillator region": lambda d: d["children"][1]["children"][1]["region"].update(
         annulus=[0.99, 1.01]),
+    # just above the exact radius rate 3 r_in^2 - gamma^2
+    "oscillator rate, slightly": lambda d: d["children"][1]["children"][1].update(
+        rate=bump(d["children"][1]["children"][1]["rate"], Fraction(1000001, 1000000))),
+    "oscillator metric": lambda d: d["children"][1]["children"][1].update(
+        metric=[[{"exact": "1/2", "float": 0.5}]]),
+    "oscillator clock": lambda d: d["children"][1]["children"][1]["region"].update(
+        clock="none: the angle is a state"),
     "weight in binding": lambda d: d["binding"]["plan"]["weights"].__setitem__(0, 0.1),
     "weight in binding, rehashed": lambda d: (
         d["binding"]["plan"]["weights"].__setitem__(0, 0.1),
@@ -204,7 +211,9 @@ def test_learned_primitive_file_changed_is_stale(tmp_path):
 
 
 @pytest.mark.parametrize("content,fragment", [("{", "not a JSON"), ("[]", "format"),
-                                               ('{"format": "cdmp-certificate"}', "version")])
+                                               ('{"format": "cdmp-certificate"}', "version"),
+                                               ('{"format": "cdmp-certificate", "version": 1}',
+                                                "older cdmp")])
 def test_bad_certificate_files_exit_2(tmp_path, capsys, content, fragment):
     p = tmp_path / "c.json"
     p.write_text(content)
@@ -215,7 +224,7 @@ def test_bad_certificate_files_exit_2(tmp_path, capsys, content, fragment):
 
 def test_written_certificates_match_the_json_schema(dmp_cert, general_cert, tmp_path):
     import jsonschema
-    schema = json.loads((ROOT / "certificates/schema/certificate-v1.json").read_text())
+    schema = json.loads((ROOT / "certificates/schema/certificate-v2.json").read_text())
     jsonschema.Draft202012Validator.check_schema(schema)
     for d in (dmp_cert, general_cert):
         jsonschema.validate(json.loads((d / "cert.json").read_text()), schema)

@@ -84,15 +84,14 @@ def test_switch_times_follow_the_plan(small):
 def test_single_primitive_agrees(small, which):
     r = monolithic_crosscheck(small[which].modulate())
     assert r.agrees, r.reason
-    assert r.monolithic.certified and r.composed_metric_rate >= r.composed.rate
+    assert r.monolithic.certified
     assert float(r.composed.rate) <= r.spectral_bound
-    if which == "A":
-        # discrete: the composition is tight up to its rate fraction
-        assert r.tight, (float(r.monolithic.rate), float(r.composed.rate))
-    else:
-        # an oscillator enters the composition with its transverse rate in the identity
-        # metric, below the radial rate the polar clock form proves
-        assert r.ratio > 1.0
+    # tight: a discrete leaf up to its rate fraction; an oscillator (no coupling) at the
+    # full min(transformation rate, radius rate)
+    assert r.tight, (float(r.monolithic.rate), float(r.composed.rate))
+    if which == "circle":
+        assert r.composed.rate == 3 * Fraction(0.8) ** 2 - 1
+        assert r.composed_metric_rate >= r.composed.rate * Fraction(98, 100)
 
 
 def test_rhythmic_plus_rhythmic_agrees(small):
@@ -100,16 +99,19 @@ def test_rhythmic_plus_rhythmic_agrees(small):
                         [0.7, 0.3])
     r = monolithic_crosscheck(node)
     assert r.agrees, r.reason
+    assert r.tight, (float(r.monolithic.rate), float(r.composed.rate))
     assert any("t in" in c for c in r.covers)
 
 
-def test_an_inflated_composed_rate_is_caught(small):
+@pytest.mark.parametrize("which", ["A", "circle"])
+def test_an_inflated_composed_rate_is_caught(small, which):
     """Soundness of the check itself: a composition claiming more than the system has."""
-    node = small["A"].modulate()
+    node = small[which].modulate()
     from dmp.certify import certify
 
     cert = certify(node)
-    cert.rate = Fraction(21, 20)  # above the phase rate 1: false
+    # above the phase rate 1 (A), 5 % above the radius rate 3 r_in^2 - 1 (circle): false
+    cert.rate = Fraction(21, 20) if which == "A" else cert.rate * Fraction(21, 20)
     r = monolithic_crosscheck(node, composed=cert)
     assert not r.agrees
     assert "does not prove its rate" in r.reason or "spectral" in r.reason

@@ -16,13 +16,18 @@ from dmp.certify import certify
 def sampled_worst(node, cert, n=400, seed=0):
     """max over samples of lambda_max(sym(T J T^-1)) + rate (should be <= 0).
 
-    T = diag(chol(M_T)^T, sqrt(c) I) is the metric's square root, formed per block to
-    keep the check well conditioned (cond(M) is huge).
+    J is the Jacobian of the system in the certificate's coordinates: with oscillators,
+    the polar form (`build(node, form="interval")`: each oscillator's radius a state, its
+    angle the clock phi0 + t/(tau k)); without, the rolled-out graph (its max-shifted
+    features do not underflow). T = diag(chol(M_T)^T, sqrt(c) I) is the metric's square root,
+    formed per block to keep the check well conditioned (cond(M) is huge).
     """
-    d = dmp.build(node)
+    polar = any(lf.primitive.kind == "rhythmic" for lf in node.leaves())
+    d = dmp.build(node, form="interval" if polar else "rollout")
     sysm = d.system
     nyz = 2 * d.n_dims
     M = np.array([[float(v) for v in row] for row in cert.metric])
+    assert M.shape == (sysm.n, sysm.n)
     c = float(Fr(cert.extra["block_weight"]))
     L = np.linalg.cholesky(M[:nyz, :nyz]).T
     m2 = M[nyz:, nyz:] / c
@@ -31,20 +36,21 @@ def sampled_worst(node, cert, n=400, seed=0):
     Tinv = np.linalg.inv(T)
     jf = sysm.jacobian_function()
     rng = np.random.default_rng(seed)
-    worst = -np.inf
+    worst, finite = -np.inf, 0
     for _ in range(n):
         x = np.zeros(sysm.n)
         x[:nyz] = rng.normal(size=nyz) * 10
         for _, leaf, sl, _ in d.leaves:
-            if leaf.primitive.kind == "discrete":
-                x[sl] = rng.uniform(0, 1)
-            else:
-                r, a = rng.uniform(0.8, 1.5), rng.uniform(0, 2 * np.pi)
-                x[sl] = [r * np.cos(a), r * np.sin(a)]
-        t = rng.uniform(0, 5)
+            x[sl] = rng.uniform(0, 1) if leaf.primitive.kind == "discrete" else \
+                rng.uniform(0.8, 1.5)
+        t = rng.uniform(0, 20)
         J = np.asarray(jf(t, x))
+        if not np.all(np.isfinite(J)):  # the unshifted features underflow far below s = c_i
+            continue
+        finite += 1
         S = T @ J @ Tinv
         worst = max(worst, np.linalg.eigvalsh((S + S.T) / 2).max() + float(cert.rate))
+    assert finite > n // 2
     return worst
 
 
@@ -76,7 +82,59 @@ def test_rhythmic_parts_are_transverse(prims):
     cert = certify(node)
     assert cert.certified and cert.property == "transverse_contraction"
     heart = cert.children[1].children[1]
-    assert heart.method == "given-metric (polar)" and heart.rate > 0
+    # the radius of the oscillator contracts at 3 r_in^2 - gamma^2, exactly
+    assert heart.method == "exact:polar-radius"
+    assert heart.rate == 3 * Fr(0.8) ** 2 - 1 and heart.metric == [[1]]
+    assert heart.region == {"annulus": [0.8, 1.5], "states": ["1:heart.r"],
+                            "clock": "1:heart.theta"}
+    # the heart's coupling is zero: only the letter's enters k
+    assert cert.extra["couplings"][1] == 0 < cert.extra["couplings"][0]
+    assert sampled_worst(node, cert) <= 1e-9
+
+
+def test_rhythmic_only_composition_keeps_its_parts_rate(prims):
+    """No discrete phase couples in: the rate is min(transformation, radius) itself, the
+    metric diag(M_T, I), and cond(M) that of the transformation system."""
+    for node in (prims["circle"].modulate(time_scale=6.0),
+                 dmp.parallel([prims["circle"].modulate(), prims["heart"].modulate(scale=0.3)],
+                              [0.5, 0.5])):
+        cert = certify(node)
+        assert cert.certified and cert.property == "transverse_contraction", cert.reason
+        trans = cert.children[0] if len(cert.children) == 2 and \
+            cert.children[0].extra.get("label") == "transformation system" else None
+        radius = 3 * Fr(0.8) ** 2 - 1
+        lt = Fr(cert.extra["rates"]["driven"])
+        assert cert.rate == min(lt, radius)
+        assert Fr(cert.extra["block_weight"]) == 1
+        if trans is not None:
+            assert cert.cond == pytest.approx(max(trans.cond, 1.0), rel=1e-9)
+        assert sampled_worst(node, cert) <= 1e-9
+
+
+def test_oscillator_annulus_shrinks_until_the_radius_contracts(prims):
+    from dmp.options import Options
+
+    # 3 (0.5)^2 - 1 < 0: the next annulus halves the distance to the cycle, r_in = 0.75
+    cert = certify(prims["circle"].modulate(), Options(annulus=(0.5, 1.5)))
+    radius = cert.children[1]
+    assert cert.certified and radius.region["annulus"] == [0.75, 1.25]
+    assert radius.rate == 3 * Fr(0.75) ** 2 - 1
+
+
+def test_forcing_that_reads_the_radius_is_not_certified(prims, monkeypatch):
+    """If the polar form's forcing depended on a radius, the zero coupling would be false."""
+    import dmp.compose as comp
+
+    real = comp._Context.new_phase
+
+    def reads_radius(self, leaf, start):
+        at = real(self, leaf, start)
+        return at + self.phases[-1][0] if self.form == "interval" and \
+            leaf.primitive.kind == "rhythmic" else at
+
+    monkeypatch.setattr(comp._Context, "new_phase", reads_radius)
+    cert = certify(prims["circle"].modulate())
+    assert not cert.certified and "depends on the radius" in cert.reason
 
 
 def test_precondition_failure_names_primitives_and_values(demos, prims):
