@@ -8,7 +8,7 @@ arithmetic or interval (arb) enclosures:
 - DMP certificates: the transformation system's metric and rate exactly (its
   Jacobian is constant); discrete phase rates exactly; oscillator radius rates and
   the annulus' forward invariance exactly (polar form), and the zero coupling from an
-  oscillator radius symbolically; discrete coupling bounds recomputed by ball
+  oscillator radius symbolically on the rebuilt graph; discrete coupling bounds recomputed by ball
   arithmetic; each hierarchical node's 2x2 condition and block metric exactly.
 - General certificates: constant or state-dependent metrics re-proven on the
   stored region by interval bisection (`contraction.rate_cells`), the metric's
@@ -175,13 +175,6 @@ def _check_dmp(doc, spec_path: Path, v: Verdict) -> None:
     if isinstance(st, str):
         raise _Invalid(f"structure: {st}")
     v.checks += st.checks
-    if any(lf.primitive.kind == "rhythmic" for lf in spec.plan.leaves()):
-        from dmp.structure import polar_coupling_checks
-
-        polar = polar_coupling_checks(spec.plan)
-        if isinstance(polar, str):
-            raise _Invalid(f"structure: {polar}")
-        v.checks += polar
     leaves = list(spec.plan.leaves())
     tau = transformation_tau(spec.plan, leaves[0].primitive.tau)
     ctx = _DMPContext(dsys, tau, opts, v, st)
@@ -301,10 +294,13 @@ class _DMPContext:
     def coupling(self, leaf):
         p = leaf.primitive
         if p.kind == "rhythmic":
-            return Fraction(0)  # the forcing reads the angle only: checked on the polar form
+            return Fraction(0)  # reads the unit vector only: checked by structure_checks
+        from dmp.coupling import rotation_norm_bound
+
         w = p.weights.astype(float)
         b = _coupling(w.tobytes(), w.shape, p.alpha_s, self.opts.coupling_cells)
-        return Fraction(float(leaf.scale)) * b
+        # ||R|| may exceed 1 by the rotation tolerance: bounded exactly, as in the search
+        return Fraction(float(leaf.scale)) * rotation_norm_bound(leaf.rotation) * b
 
     def hierarchical(self, stored, phases, couplings):
         extra = stored.get("extra") or {}

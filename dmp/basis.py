@@ -85,18 +85,35 @@ def von_mises_features_of_angle(phi: ca.SX, c: np.ndarray, h: np.ndarray) -> ca.
     return e / ca.sum1(e)
 
 
+def unit_vector(x1: ca.SX, x2: ca.SX) -> ca.SX:
+    """``(x1, x2) / r``, the oscillator's phase as the point (cos phi, sin phi), shape (2, 1).
+
+    Homogeneous of degree 0 in (x1, x2): it does not change with the radius. That is
+    what makes the coupling from an oscillator's radius to its forcing zero
+    (`dmp.structure.structure_checks` verifies that the forcing reads the oscillator
+    only through this expression).
+    """
+    r = ca.sqrt(x1**2 + x2**2)
+    return ca.vertcat(x1 / r, x2 / r)
+
+
+def von_mises_features_of_unit(u1: ca.SX, u2: ca.SX, c: np.ndarray, h: np.ndarray) -> ca.SX:
+    """`von_mises_features` at the phase given as the unit vector (cos phi, sin phi)."""
+    cosd = u1 * ca.DM(np.cos(c)) + u2 * ca.DM(np.sin(c))
+    e = ca.exp(ca.DM(h) * (cosd - 1.0))
+    return e / ca.sum1(e)
+
+
 def von_mises_features(x1: ca.SX, x2: ca.SX, c: np.ndarray, h: np.ndarray) -> ca.SX:
     """Rhythmic features ``psi_i(phi) / sum_j psi_j(phi)``, shape (N, 1).
 
     ``psi_i = exp(h_i (cos(phi - c_i) - 1))`` with the phase phi of the oscillator
-    state (x1, x2). We use ``cos(phi - c) = (x1 cos c + x2 sin c) / r`` instead of
+    state (x1, x2). We use ``cos(phi - c) = (x1/r) cos c + (x2/r) sin c`` instead of
     ``atan2``: the same value, but smooth in the state (no branch cut at 2 pi),
     which the verifier's Jacobians need.
     """
-    r = ca.sqrt(x1**2 + x2**2)
-    cosd = (x1 * ca.DM(np.cos(c)) + x2 * ca.DM(np.sin(c))) / r
-    e = ca.exp(ca.DM(h) * (cosd - 1.0))
-    return e / ca.sum1(e)
+    u = unit_vector(x1, x2)
+    return von_mises_features_of_unit(u[0], u[1], c, h)
 
 
 def evaluate(features: ca.SX, inputs: list[ca.SX], values: list[np.ndarray]) -> np.ndarray:

@@ -20,8 +20,8 @@ prove each part once and combine:
 - coupling: a rigorous bound of ``||dF/ds||`` for a discrete phase (`dmp.coupling`),
   times the modulation scale and the weights (parallel) or the activation bound 1
   (sequence: activations lie in [0, 1] for all t); zero for an oscillator, whose
-  forcing reads the angle only (checked on the polar form,
-  `dmp.structure.polar_coupling_checks`);
+  forcing reads it only through its unit vector ``(x1, x2)/r`` (checked on the
+  rolled-out graph, `dmp.structure.structure_checks`);
 - the phases are independent of each other (block-diagonal), and the hierarchical
   combination builds the explicit block metric and its rate.
 """
@@ -44,13 +44,7 @@ from dmp.combine import Modulated, Parallel, Sequence
 from dmp.compose import build, shared_constants, transformation_tau
 from dmp.coupling import discrete_coupling_bound, rotation_norm_bound
 from dmp.options import Options, annuli
-from dmp.structure import (
-    hopf_radial_rate,
-    node_region,
-    polar_coupling_checks,
-    structure_checks,
-    transformation_1d,
-)
+from dmp.structure import hopf_radial_rate, node_region, structure_checks, transformation_1d
 
 
 def _fraction(v: float) -> Fraction:
@@ -144,7 +138,7 @@ def leaf_coupling(leaf: Modulated, opts: Options) -> Fraction:
     """Rigorous bound of ``||d(a R p)/dphase||_2 = a ||dF/dphase||_2``.
 
     Zero for a rhythmic leaf: in the certificate's coordinates its phase state is the
-    radius, which the forcing does not read (`dmp.structure.polar_coupling_checks`).
+    radius, which the forcing does not read (`dmp.structure.structure_checks`).
     """
     p = leaf.primitive
     if p.kind == "rhythmic":
@@ -175,13 +169,6 @@ def certify(node, opts: Options | None = None, progress=None) -> Certificate:
     if isinstance(structure, str):
         return Certificate(property="contraction", status=NOT_CERTIFIED, region={},
                            reason=f"structure: {structure}", method="theorem:preconditions")
-    if any(lf.primitive.kind == "rhythmic" for lf in node.leaves()):
-        polar = polar_coupling_checks(node)
-        if isinstance(polar, str):
-            return Certificate(property="transverse_contraction", status=NOT_CERTIFIED,
-                               region={}, reason=f"structure: {polar}",
-                               method="theorem:preconditions")
-        structure.checks = structure.checks + polar
     trans = transformation_certificate(alpha_z, beta_z, tau, node.n_dims, opts.cond_bound)
     if not trans.certified:
         return Certificate(property="contraction", status=NOT_CERTIFIED, region={},

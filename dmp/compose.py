@@ -19,6 +19,7 @@ import numpy as np
 
 from contraction.errors import PreconditionError
 from contraction.system import System
+from dmp.basis import unit_vector
 from dmp.combine import Modulated, Parallel, Sequence, window
 
 
@@ -35,6 +36,12 @@ class DMPSystem:
     tau, alpha_z, beta_z : float
         Shared transformation-system constants.
     leaves : list of (name, Modulated, slice, absolute start time)
+    angle_reads : list of (label, SX (2, 1) symbols, SX (2, 1) definition)
+        Rollout form: each oscillator's forcing is built on symbols for its unit
+        vector ``(x1, x2)/r``, substituted by that definition afterwards.
+    unsubstituted : SX or None
+        The vector field before that substitution (`dmp.structure.structure_checks`
+        checks that it reads no oscillator state but through the symbols).
     """
 
     system: System
@@ -44,6 +51,8 @@ class DMPSystem:
     alpha_z: float
     beta_z: float
     leaves: list
+    angle_reads: list = ()
+    unsubstituted: object = None
 
     def positions(self, X: np.ndarray) -> np.ndarray:
         """y from states X of shape (T, n_states): shape (T, n)."""
@@ -111,12 +120,17 @@ def build(node, form: str = "rollout") -> DMPSystem:
     u = _input(node, ctx, start=0.0)
     x = ca.vertcat(y, z, *ctx.phases)
     f = ca.vertcat(z / tau, (-alpha_z * beta_z * y - alpha_z * z + u) / tau, *ctx.rates)
+    f_pre = f
+    if ctx.angle_reads:
+        f = ca.substitute(f, ca.vertcat(*[a[1] for a in ctx.angle_reads]),
+                          ca.vertcat(*[a[2] for a in ctx.angle_reads]))
     y0, z0 = _initial(node, tau, 1.0, 0.0)
     x0 = np.concatenate([y0, z0, *ctx.phase0])
     info = {"kind": "dmp-composition", "n_dims": n, "tau": tau, "alpha_z": alpha_z,
             "beta_z": beta_z, "leaves": [lf[0] for lf in ctx.leaves], "form": form}
     system = System(x=x, f=f, t=t, names=tuple(names), blocks=blocks, info=info)
-    return DMPSystem(system, x0, n, tau, alpha_z, beta_z, ctx.leaves)
+    return DMPSystem(system, x0, n, tau, alpha_z, beta_z, ctx.leaves, ctx.angle_reads,
+                     f_pre if ctx.angle_reads else None)
 
 
 class _Context:
@@ -124,6 +138,7 @@ class _Context:
         self.t, self.names, self.blocks, self.next = t, names, blocks, start
         self.phases, self.rates, self.phase0, self.leaves = [], [], [], []
         self.form = form
+        self.angle_reads = []
 
     def new_phase(self, leaf: Modulated, start: float):
         """The leaf's canonical state; returns what its features are evaluated at."""
@@ -145,6 +160,11 @@ class _Context:
             self.rates.append(prim.phase_rate(sym, leaf.time_scale, started=started))
             self.phase0.append(x0)
             feature_at = sym
+            if prim.kind == "rhythmic":
+                # the forcing reads the oscillator through (x1, x2)/r only: build it on
+                # symbols for that unit vector, substituted in `build`
+                feature_at = ca.SX.sym(f"unit{len(self.leaves)}", 2)
+                self.angle_reads.append((label, feature_at, unit_vector(sym[0], sym[1])))
         sl = slice(self.next, self.next + k)
         suffix = ["r"] if polar else ["s"] if k == 1 else ["x1", "x2"]
         self.names.extend(f"{label}.{sfx}" for sfx in suffix)
@@ -158,7 +178,9 @@ def _input(node, ctx: _Context, start: float) -> ca.SX:
     """Summed input of `node` whose parent starts at absolute time `start`."""
     start = start + node.t_offset
     if isinstance(node, Modulated):
-        return node.input(ctx.new_phase(node, start), ctx.form)
+        form = "unit" if ctx.form == "rollout" and node.primitive.kind == "rhythmic" else \
+            ctx.form
+        return node.input(ctx.new_phase(node, start), form)
     if isinstance(node, Parallel):
         return sum((w * _input(nd, ctx, start) for nd, w in zip(node.nodes, node.weights,
                                                                  strict=True)),

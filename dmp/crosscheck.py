@@ -26,7 +26,7 @@ composition's certificate covers. Oscillators of different periods are not suppo
 
 Agreement means, all of: the composition's own block metric proves the composed rate
 on the whole system (re-proven here by intervals, without the theorems, to within
-`rel_tol`: a rate that is exactly the infimum over the region, like an oscillator's
+half of `rel_tol`: a rate that is exactly the infimum over the region, like an oscillator's
 radius rate ``3 r_in^2 - gamma^2`` at the annulus' edge, is approached by intervals
 from below and never reached); the general verifier, searching its own metric, proves
 contraction of the whole system; and the composed rate is at most the sampled spectral
@@ -36,8 +36,9 @@ system can beat.
 The composition's certificate is stated in these same coordinates (an oscillator's
 phase state is its radius, its angle a clock), so its metric applies unchanged. What
 the cross-check cannot test for oscillators is the zero coupling itself: it is built
-into the interval form (the forcing reads the clock), and `dmp.certify` checks it on
-that form symbolically (`dmp.structure.polar_coupling_checks`).
+into the interval form (the forcing reads the clock). `dmp.certify` and the checker
+check it on the rolled-out graph (`dmp.structure.structure_checks`: the forcing reads
+each oscillator only through its unit vector).
 
 Tightness is reported next to it: the composition claims ``rate_fraction`` times its
 slowest part's rate (all of it when no discrete phase couples in), and no metric of
@@ -197,7 +198,8 @@ def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
     budget : int
         Cell evaluations of the interval proof.
     rel_tol : float
-        Relative slack of the rate comparisons (interval re-proof and tightness).
+        Relative slack of the tightness comparison; half of it for the interval re-proof
+        of the composed rate.
 
     Returns
     -------
@@ -246,7 +248,7 @@ def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
                      composed_metric_rate=given)
     if not composed.certified:
         out.reason = f"the composition is not certified: {composed.reason}"
-    elif given is None or given < Fraction(composed.rate) * (1 - Fraction(rel_tol)):
+    elif given is None or given < Fraction(composed.rate) * (1 - Fraction(rel_tol) / 2):
         out.reason = ("the composition's metric does not prove its rate on the whole "
                       f"system (interval bound {None if given is None else float(given)})")
     elif not mono.certified:

@@ -105,8 +105,10 @@ class Primitive:
         form "rollout": the numerically safe graph that is rolled out. "interval": the
         same real function in a graph fit for interval proofs: a discrete phase
         without the max shift, a rhythmic phase given as its angle (1 entry).
+        "unit": a rhythmic phase given as its unit vector (cos phi, sin phi) (2
+        entries; how `dmp.compose.build` keeps the radius out of the forcing).
         """
-        if form not in ("rollout", "interval"):
+        if form not in ("rollout", "interval", "unit"):
             raise ValueError(f"unknown feature form {form!r}")
         if self.kind == "discrete":
             c, h = basis.gaussian_centres(self.n_basis, self.alpha_s)
@@ -116,6 +118,8 @@ class Primitive:
         c, h = basis.von_mises_centres(self.n_basis)
         if form == "interval":
             return basis.von_mises_features_of_angle(phase[0], c, h)
+        if form == "unit":
+            return basis.von_mises_features_of_unit(phase[0], phase[1], c, h)
         return basis.von_mises_features(phase[0], phase[1], c, h)
 
     def forcing(self, phase: ca.SX, form: str = "rollout") -> ca.SX:

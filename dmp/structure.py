@@ -84,6 +84,9 @@ def structure_checks(dsys) -> Structure | str:
             want_f = hopf_rate(sysm.x[sl], prim.gamma, prim.tau * leaf.time_scale)
             if not all(ca.is_equal(sysm.f[sl][i], want_f[i], 32) for i in range(2)):
                 return f"oscillator {label} is not the Andronov-Hopf form that was proven"
+            why = _reads_angle_only(dsys, label, sl)
+            if why:
+                return why
         else:
             d = rows[:, sl]
             if not d.is_constant() or not float(ca.DM(d)) < 0:
@@ -94,8 +97,39 @@ def structure_checks(dsys) -> Structure | str:
               "state (and t)",
               "discrete phases: constant Jacobian on the built graph (its exact value is the "
               "rate)", "rhythmic phases: graph identical (casadi.is_equal) to the proven Hopf "
-              "form"]
+              "form; the rest of the system reads each oscillator only through its unit "
+              "vector (x1, x2)/r (graph identical to it), which does not change with the "
+              "radius: zero coupling from the radius"]
     return Structure(checks, [[Fraction(float(v)) for v in row] for row in got], rates)
+
+
+def _reads_angle_only(dsys, label, sl) -> str | None:
+    """None if every state's rate but the oscillator's own reads its state (x1, x2) only
+    through ``(x1, x2)/sqrt(x1^2 + x2^2)``; else why not.
+
+    Checked on the rolled-out graph's construction (`dmp.compose.build`): the vector
+    field before substituting the unit vector must not depend on (x1, x2) outside the
+    oscillator's own rows, and the substituted expression must be, node for node, the
+    unit vector written here independently (degree-0 homogeneous: the coupling from the
+    radius is zero, whatever the weights, modulation and windows).
+    """
+    reads = [a for a in dsys.angle_reads if a[0] == label]
+    f_pre, x = dsys.unsubstituted, dsys.system.x
+    if len(reads) != 1 or f_pre is None:
+        return f"oscillator {label}: the forcing is not built on its unit vector"
+    _, sym, definition = reads[0]
+    x1, x2 = x[sl][0], x[sl][1]
+    r = ca.sqrt(x1**2 + x2**2)
+    want = ca.vertcat(x1 / r, x2 / r)
+    if sym.numel() != 2 or not all(ca.is_equal(definition[i], want[i], 16) for i in range(2)):
+        return f"oscillator {label}: the forcing reads something else than (x1, x2)/r"
+    if ca.depends_on(dsys.system.f, sym):
+        return f"oscillator {label}: the unit-vector symbols were not substituted"
+    for i in range(f_pre.numel()):
+        if not sl.start <= i < sl.stop and ca.depends_on(f_pre[i], x[sl]):
+            return (f"state {dsys.system.names[i]} reads oscillator {label} other than "
+                    "through its unit vector")
+    return None
 
 
 def hopf_polar(gamma: float, tau_k: float, r_in: float, r_out: float):
@@ -130,32 +164,6 @@ def hopf_radial_rate(gamma: float, r_in: float, r_out: float) -> tuple[Fraction,
                   f"radius Jacobian gamma^2 - 3 r^2 <= -(3 r_in^2 - gamma^2) = "
                   f"-{float(rate):.6g} on [{r_in:g}, {r_out:g}], exact (rationals)",
                   "annulus forward invariant: r_in^2 < gamma^2 < r_out^2, exact"]
-
-
-def polar_coupling_checks(node) -> list[str] | str:
-    """The forcing does not react to any oscillator's radius: checked on the polar form.
-
-    `dmp.compose.build(node, form="interval")` is the composed system in the
-    coordinates (y, z, s_j, r_k) with each oscillator angle a clock; the features of a
-    rhythmic leaf are those of `dmp.basis.von_mises_features`, which depend on the
-    state (x1, x2) only through ``cos(phi - c) = (x1 cos c + x2 sin c) / r``, i.e. on
-    the angle. This checks, symbolically, that in that form no state's rate depends on
-    a radius except the radius' own: the coupling from an oscillator to the
-    transformation system is zero there. Returns the checks, or why it fails.
-    """
-    from dmp.compose import build
-
-    dsys = build(node, form="interval")
-    f, x = dsys.system.f, dsys.system.x
-    for label, leaf, sl, _start in dsys.leaves:
-        if leaf.primitive.kind != "rhythmic":
-            continue
-        for i in range(f.numel()):
-            if not sl.start <= i < sl.stop and ca.depends_on(f[i], x[sl]):
-                return (f"state {dsys.system.names[i]} depends on the radius of oscillator "
-                        f"{label} in the polar form")
-    return ["polar form (exact, symbolic): no state's rate depends on an oscillator radius "
-            "but that radius' own (the forcing reads the angle only): zero coupling"]
 
 
 def node_region(phases) -> dict:

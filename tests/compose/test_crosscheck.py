@@ -110,8 +110,8 @@ def test_an_inflated_composed_rate_is_caught(small, which):
     from dmp.certify import certify
 
     cert = certify(node)
-    # above the phase rate 1 (A), 5 % above the radius rate 3 r_in^2 - 1 (circle): false
-    cert.rate = Fraction(21, 20) if which == "A" else cert.rate * Fraction(21, 20)
+    # above the phase rate 1 (A), 2 % above the radius rate 3 r_in^2 - 1 (circle): false
+    cert.rate = Fraction(21, 20) if which == "A" else cert.rate * Fraction(51, 50)
     r = monolithic_crosscheck(node, composed=cert)
     assert not r.agrees
     assert "does not prove its rate" in r.reason or "spectral" in r.reason

@@ -122,19 +122,34 @@ def test_oscillator_annulus_shrinks_until_the_radius_contracts(prims):
 
 
 def test_forcing_that_reads_the_radius_is_not_certified(prims, monkeypatch):
-    """If the polar form's forcing depended on a radius, the zero coupling would be false."""
+    """If the rolled-out forcing read an oscillator's radius, the zero coupling would be
+    false: the structure check must refuse it (and so must the checker, which runs it)."""
+    import casadi as ca
+
     import dmp.compose as comp
 
     real = comp._Context.new_phase
 
     def reads_radius(self, leaf, start):
         at = real(self, leaf, start)
-        return at + self.phases[-1][0] if self.form == "interval" and \
-            leaf.primitive.kind == "rhythmic" else at
+        if self.form == "rollout" and leaf.primitive.kind == "rhythmic":
+            x = self.phases[-1]
+            return at * ca.sqrt(x[0] ** 2 + x[1] ** 2)  # F scaled by r
+        return at
 
     monkeypatch.setattr(comp._Context, "new_phase", reads_radius)
     cert = certify(prims["circle"].modulate())
-    assert not cert.certified and "depends on the radius" in cert.reason
+    assert not cert.certified and "other than through its unit vector" in cert.reason
+
+
+def test_a_unit_vector_that_is_not_one_is_not_certified(prims, monkeypatch):
+    import casadi as ca
+
+    import dmp.compose as comp
+
+    monkeypatch.setattr(comp, "unit_vector", lambda x1, x2: ca.vertcat(x1, x2))
+    cert = certify(prims["heart"].modulate())
+    assert not cert.certified and "something else than (x1, x2)/r" in cert.reason
 
 
 def test_precondition_failure_names_primitives_and_values(demos, prims):
