@@ -24,7 +24,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from dmp import codegen
+from dmp import codegen, openloop
 from dmp.combine import Modulated
 
 
@@ -174,124 +174,113 @@ def initial_positions(primitive, p: np.ndarray) -> np.ndarray:
 
 
 # --- open loop with precomputed forcing --------------------------------------------------------
-def stage_features_function(primitive, dt: float, n_steps: int, time_scale: float = 1.0,
-                            with_phase: bool = False):
-    """``cdmp_stage_features: phase0 -> Phi (N, 4 n_steps)``: features at every RK4 stage phase.
-
-    The canonical system does not depend on (y, z), so RK4 on the phase alone
-    visits exactly the stage phases of RK4 on the whole system; column
-    ``4 k + i`` holds the features at stage i of step k. `with_phase` adds a second
-    output, the phase after every step (n_phase, n_steps).
-    """
-    prim = primitive
-    ph = ca.SX.sym("phase", prim.n_phase)
-    feat = ca.Function("stage_feat", [ph], [prim.features(ph)])
-    r1 = prim.phase_rate(ph, time_scale)
-    s2 = ph + dt / 2 * r1
-    r2 = prim.phase_rate(s2, time_scale)
-    s3 = ph + dt / 2 * r2
-    r3 = prim.phase_rate(s3, time_scale)
-    s4 = ph + dt * r3
-    r4 = prim.phase_rate(s4, time_scale)
-    nxt = ph + dt / 6 * (r1 + 2 * r2 + 2 * r3 + r4)
-    stages = ca.horzcat(*[feat(s) for s in (ph, s2, s3, s4)])
-    step = ca.Function("phase_step", [ph], [nxt, stages, nxt])
-    acc = step.mapaccum("phase_acc", n_steps, 1)
-    # phase0 stays an input: a constant graph would be folded into a huge literal source
-    ph0 = ca.MX.sym("phase0", prim.n_phase)
-    _, Phi, phases = acc(ph0)
-    if with_phase:
-        return ca.Function("cdmp_stage_features_ph", [ph0], [Phi, phases], ["phase0"],
-                           ["phi", "phase"])
-    return ca.Function("cdmp_stage_features", [ph0], [Phi], ["phase0"], ["phi"])
-
-
-def linear_rollout_function(primitive, dt: float, n_steps: int, time_scale: float = 1.0,
-                            full: bool = False):
-    """``cdmp_linear_rk4: (yz0 (2n,), U (n, 4 n_steps)) -> y (n, n_steps)``.
-
-    RK4 of the transformation system ``tau_k dy = z, tau_k dz = -alpha_z beta_z y
-    - alpha_z z + u`` with the input given at every stage (column ``4 k + i``).
-    `full` returns (y, z) after every step, (2n, n_steps).
-    """
-    n, az, bz = primitive.n_dims, primitive.alpha_z, primitive.beta_z
-    tau = primitive.tau * time_scale
-    yz, u = ca.SX.sym("yz", 2 * n), ca.SX.sym("u", 4 * n)
-
-    def rate(v, ui):
-        return ca.vertcat(v[n:] / tau, (-az * bz * v[:n] - az * v[n:] + ui) / tau)
-
-    us = [u[i * n:(i + 1) * n] for i in range(4)]
-    k1 = rate(yz, us[0])
-    k2 = rate(yz + dt / 2 * k1, us[1])
-    k3 = rate(yz + dt / 2 * k2, us[2])
-    k4 = rate(yz + dt * k3, us[3])
-    nxt = yz + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    step = ca.Function("linear_step", [yz, u], [nxt, nxt if full else nxt[:n]])
-    acc = step.mapaccum("linear_acc", n_steps, 1)
-    yz0, U = ca.MX.sym("yz0", 2 * n), ca.MX.sym("U", n, 4 * n_steps)
-    _, Y = acc(yz0, ca.reshape(U, 4 * n, n_steps))
-    return ca.Function("cdmp_linear_rk4_full" if full else "cdmp_linear_rk4", [yz0, U], [Y],
-                       ["yz0", "U"], ["y"])
-
-
-class OpenLoopRollout:
-    """RK4 rollout of one modulated primitive with the forcing precomputed.
-
-    Three passes: compiled features at all 4 n_steps RK4 stage phases (the
-    exponentials), ONE dense product ``U = a R W^T Phi + c`` (BLAS, through
-    numpy), and a compiled RK4 of the linear transformation system driven by U.
-    The same RK4 as `dmp.rollout` of ``primitive.modulate(...)`` (agreement to
-    rounding; tests/test_bench_smoke.py), but the n x N product runs as one
-    matrix-matrix product instead of 4 n_steps scalar-expanded ones.
+class OpenLoopRollout(openloop.OpenLoopRollout):
+    """`dmp.openloop.OpenLoopRollout` of ``primitive.modulate(**modulation)``.
 
     Parameters
     ----------
     primitive : Primitive
     dt : float
     n_steps : int
+    full : bool
     modulation : keyword arguments of `Primitive.modulate`
     """
 
     def __init__(self, primitive, dt: float, n_steps: int, full: bool = False, **modulation):
-        m = Modulated(primitive, **modulation)
-        self.full = full
-        self.prim, self.n_steps, n = primitive, n_steps, primitive.n_dims
-        az_bz = primitive.alpha_z * primitive.beta_z
-        aR = m.scale * m.rotation
-        self.M = np.ascontiguousarray(aR @ primitive.weights.T)  # (n, N)
-        self.c = (aR @ (az_bz * primitive.goal) + az_bz * m.offset)[:, None]
-        self.yz0 = np.concatenate([aR @ primitive.y0 + m.offset,
-                                   primitive.tau * aR @ primitive.yd0])
-        self.y0 = self.yz0[:n].copy()
-        feats = stage_features_function(primitive, dt, n_steps, m.time_scale, with_phase=full)
-        lin = linear_rollout_function(primitive, dt, n_steps, m.time_scale, full=full)
-        self.raw_phi, self.raw_lin = codegen.raw_function(feats), codegen.raw_function(lin)
-        if self.raw_phi is None or self.raw_lin is None:
-            raise RuntimeError("cdmp: the open-loop rollout needs a C compiler")
-        # CasADi column-major (N, 4S) is numpy row-major (4S, N): Phi^T
-        self.phiT = np.empty((4 * n_steps, primitive.n_basis))
-        self.UT = np.empty((4 * n_steps, n))
-        self.Y = np.empty((n_steps, 2 * n if full else n))
-        self.ph0 = np.asarray(primitive.phase_start(0.0, m.time_scale), dtype=float)
-        self.phases = np.empty((n_steps, primitive.n_phase))
-        self.raw_phi.bind([self.ph0], [self.phiT, self.phases] if full else [self.phiT])
-        self.raw_lin.bind([self.yz0, self.UT], [self.Y])
+        super().__init__(Modulated(primitive, **modulation), dt, n_steps, full=full)
+        self.prim = primitive
+        self.y0 = self.yz0[: primitive.n_dims].copy()
 
-    def run(self) -> None:
-        self.raw_phi.run()
-        np.matmul(self.phiT, self.M.T, out=self.UT)
-        self.UT += self.c.T
-        self.raw_lin.run()
 
-    def positions(self) -> np.ndarray:
-        """Positions after run(), shape (n_steps + 1, n)."""
-        return np.vstack([self.y0, self.Y[:, : self.prim.n_dims]])
+class OpenLoopBatch:
+    """Many modulated variants of one primitive by the open-loop method of `dmp.openloop`.
 
-    def states(self) -> np.ndarray:
-        """All states (y, z, phase) after run() with ``full=True``, shape (n_steps + 1,
-        2 n + n_phase), in the layout of `dmp.compose.build`."""
-        if not self.full:
-            raise ValueError("states() needs OpenLoopRollout(..., full=True)")
-        first = np.concatenate([self.yz0, self.ph0])
-        return np.vstack([first, np.hstack([self.Y, self.phases])])
+    Two compiled functions serve every variant: the phase RK4 with the time scale k as an
+    input, and the linear recurrence with its 2 x 2 step matrix as an input. Per variant,
+    numpy forms the features at the stage phases (vector `exp`), ONE product with
+    ``[a R W^T | c]`` and the stage combination. The same RK4 as `dmp.rollout` of each
+    ``primitive.modulate(...)`` (to rounding; tests/test_bench_smoke.py).
+
+    Parameters
+    ----------
+    primitive : Primitive
+    dt : float
+    n_steps : int
+
+    Raises RuntimeError without a C compiler.
+    """
+
+    def __init__(self, primitive, dt: float, n_steps: int):
+        self.prim, self.dt, self.n_steps = primitive, float(dt), int(n_steps)
+        prim, n, S = primitive, primitive.n_dims, self.n_steps
+        ph, k = ca.SX.sym("ph", prim.n_phase), ca.SX.sym("k")
+        dt = self.dt
+
+        def rate(x):
+            return prim.phase_rate(x, k)
+
+        k1 = rate(ph)
+        s2 = ph + dt / 2 * k1
+        k2 = rate(s2)
+        s3 = ph + dt / 2 * k2
+        k3 = rate(s3)
+        s4 = ph + dt * k3
+        k4 = rate(s4)
+        nxt = ph + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        step = ca.Function("batch_stage", [ph, k], [nxt, k, ca.horzcat(ph, s2, s3, s4)])
+        acc = step.mapaccum("batch_stage_acc", S, [0, 1], [0, 1])
+        p0, kk = ca.MX.sym("phase0", prim.n_phase), ca.MX.sym("k")
+        _, _, stages = acc(p0, kk)
+        stage_fn = ca.Function("cdmp_batch_stages", [p0, kk], [stages])
+        v, w, r = ca.SX.sym("v", 2 * n), ca.SX.sym("w", 2 * n), ca.SX.sym("r", 4)
+        y, z = v[:n], v[n:]
+        vn = ca.vertcat(r[0] * y + r[1] * z + w[:n], r[2] * y + r[3] * z + w[n:])
+        lstep = ca.Function("batch_lin", [v, r, w], [vn, r, vn[:n]])
+        lacc = lstep.mapaccum("batch_lin_acc", S, [0, 1], [0, 1])
+        v0, r0, W = ca.MX.sym("v0", 2 * n), ca.MX.sym("r", 4), ca.MX.sym("W", 2 * n, S)
+        _, _, Y = lacc(v0, r0, W)
+        lin_fn = ca.Function("cdmp_batch_linear", [v0, r0, W], [Y])
+        self.raw_stages, self.raw_lin = codegen.raw_function(stage_fn), \
+            codegen.raw_function(lin_fn)
+        if self.raw_stages is None or self.raw_lin is None:
+            raise RuntimeError("cdmp: the open-loop batch needs a C compiler")
+        self._ph0, self._k = np.empty(prim.n_phase), np.empty(1)
+        self._S = np.empty((4 * S, prim.n_phase))
+        self.raw_stages.bind([self._ph0, self._k], [self._S])
+        self._v0, self._r, self._W = np.empty(2 * n), np.empty(4), np.empty((S, 2 * n))
+        self._Y = np.empty((S, n))
+        self.raw_lin.bind([self._v0, self._r, self._W], [self._Y])
+        self._phi = np.empty((prim.n_basis + 1, 4 * S))
+        self._phi[-1] = 1.0  # the constant part rides in the same product
+        self._UT, self._WT = np.empty((4 * S, n)), np.empty((2, S * n))
+
+    def rollout(self, P: np.ndarray) -> np.ndarray:
+        """Positions of every variant, shape (V, n_steps + 1, n).
+
+        P : ndarray (2 + n^2 + n, V), from `pack_variants`.
+        """
+        prim, n, S = self.prim, self.prim.n_dims, self.n_steps
+        az_bz = prim.alpha_z * prim.beta_z
+        P = np.asarray(P, dtype=float)
+        out = np.empty((P.shape[1], S + 1, n))
+        for j in range(P.shape[1]):
+            p = P[:, j]
+            a, k, R, b = p[0], p[1], p[2:2 + n * n].reshape(n, n, order="F"), p[2 + n * n:]
+            aR = a * R
+            MC = np.column_stack([aR @ prim.weights.T, aR @ (az_bz * prim.goal) + az_bz * b])
+            self._ph0[:] = prim.phase_start(0.0, k)
+            self._k[0] = k
+            self.raw_stages.run()
+            st = self._S.reshape(S, 4, -1).transpose(1, 0, 2).reshape(4 * S, -1).T
+            self._phi[:-1] = openloop.features_at(prim, st)
+            np.matmul(self._phi.T, MC.T, out=self._UT)
+            Rm, G = openloop.linear_step(prim.alpha_z, prim.beta_z, prim.tau * k, self.dt)
+            np.matmul(G, self._UT.reshape(4, S * n), out=self._WT)
+            self._W[:, :n] = self._WT[0].reshape(S, n)
+            self._W[:, n:] = self._WT[1].reshape(S, n)
+            self._r[:] = Rm.ravel()
+            y0 = aR @ prim.y0 + b
+            self._v0[:n], self._v0[n:] = y0, prim.tau * aR @ prim.yd0
+            self.raw_lin.run()
+            out[j, 0], out[j, 1:] = y0, self._Y
+        return out

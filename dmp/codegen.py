@@ -23,6 +23,7 @@ are never defaults; pass them explicitly (they are part of the cache key).
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import os
 import shutil
@@ -60,9 +61,15 @@ def cache_dir() -> Path:
 
 def compiler() -> str | None:
     """The C compiler to use (``$CC``, else gcc, else cc), or None."""
-    for cand in (os.environ.get("CC"), "gcc", "cc"):
-        if cand and shutil.which(cand):
-            return shutil.which(cand)
+    return _compiler(os.environ.get("CC"), os.environ.get("PATH"))
+
+
+@functools.lru_cache(maxsize=8)
+def _compiler(cc: str | None, path: str | None) -> str | None:
+    # a PATH search per rollout cost a third of a small rollout; keyed by what it reads
+    for cand in (cc, "gcc", "cc"):
+        if cand and shutil.which(cand, path=path):
+            return shutil.which(cand, path=path)
     return None
 
 

@@ -158,9 +158,9 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
     if n_steps > 50_000_000:
         raise InputError("rollout", "t_end", f"expected at most 5e7 steps, got {n_steps}")
     if compiled and _open_loop_applies(node):
-        X = _open_loop_states(node, float(dt), n_steps)
-        if X is not None:
-            n, tau = node.n_dims, node.primitive.tau * node.time_scale
+        got = _open_loop_states(node, float(dt), n_steps)
+        if got is not None:
+            X, tau, n = *got, node.n_dims
             t = np.arange(n_steps + 1) * dt
             return Trajectory(t, X[:, :n], X[:, n:2 * n] / tau, X, True)
     dsys = node if isinstance(node, DMPSystem) else build(node)
@@ -172,44 +172,30 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
     return Trajectory(t, dsys.positions(X), dsys.velocities(X), X, ran_compiled)
 
 
-# --- open loop: one primitive, forcing precomputed ---------------------------------------------
-# From this many weights (n_dims x n_basis) on, `dmp.batch.OpenLoopRollout` beats the
-# scalar-expanded product W^T psi of the generated right-hand side (docs/performance.md:
-# 0.82x of the C loop at (50, 60); 1.3x slower at (2, 50) and (6, 30)).
-OPEN_LOOP_MIN_WEIGHTS = 1000
+# --- open loop: the forcing precomputed -----------------------------------------------------
 _open_memo: OrderedDict = OrderedDict()
 
 
 def _open_loop_applies(node) -> bool:
-    return (isinstance(node, Modulated) and node.t_offset == 0.0
-            and node.n_dims * node.primitive.n_basis >= OPEN_LOOP_MIN_WEIGHTS
-            and codegen.compiler() is not None)
+    return isinstance(node, Modulated | Parallel | Sequence) and codegen.compiler() is not None
 
 
-def _open_loop_states(node: Modulated, dt: float, n_steps: int):
-    """All states of the RK4 rollout of one primitive by `dmp.batch.OpenLoopRollout`:
-    the same RK4 (the phase does not depend on (y, z)), or None to use the default path.
+def _open_loop_states(node, dt: float, n_steps: int):
+    """(all states, tau) of the RK4 rollout of `node` by `dmp.openloop.OpenLoopRollout` (the
+    same RK4: no phase depends on (y, z)), or None to use the default path.
 
-    No composed graph is built (that alone costs more than the rollout at (50, 60)); the
-    initial state is checked against the one `dmp.compose.build` would use.
+    No composed graph is built (at (50, 60) that alone costs more than the rollout).
     """
-    from dmp.batch import OpenLoopRollout
-    from dmp.compose import _initial
+    from dmp.openloop import OpenLoopRollout
 
     def make():
         try:
-            return OpenLoopRollout(node.primitive, dt, n_steps, full=True, scale=node.scale,
-                                   rotation=node.rotation, time_scale=node.time_scale,
-                                   offset=node.offset)
+            return OpenLoopRollout(node, dt, n_steps, full=True)
         except RuntimeError:  # no compiler after all: the default path decides
             return None
 
     ol = _memoised(_open_memo, (node_key(node), dt.hex(), n_steps), make)
     if ol is None:
         return None
-    y0, z0 = _initial(node, node.primitive.tau * node.time_scale, 1.0, 0.0)
-    x0 = np.concatenate([y0, z0, node.primitive.phase_start(0.0, node.time_scale)])
-    if not np.allclose(np.concatenate([ol.yz0, ol.ph0]), x0, rtol=1e-13, atol=1e-13):
-        return None  # a different initial state than the built system's: not this path
     ol.run()
-    return ol.states()  # a fresh array: the buffers stay with the memo
+    return ol.states(), ol.tau  # a fresh array: the buffers stay with the memo

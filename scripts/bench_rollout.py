@@ -224,7 +224,9 @@ class CdmpVM(CdmpExternal):
 
 
 class CdmpOpenLoop:
-    """`dmp.batch.OpenLoopRollout`: features at all RK4 stages, one BLAS product, linear RK4."""
+    """`dmp.openloop.OpenLoopRollout`, prepared once and run: stage phases (compiled),
+    features (numpy, vector exp), one BLAS product, the linear recurrence (compiled).
+    What `dmp.rollout` runs for any tree when a compiler is there."""
 
     name = "cdmp open loop (precomputed forcing)"
 
@@ -239,7 +241,8 @@ class CdmpOpenLoop:
 
 
 class CdmpEndToEnd:
-    """`dmp.rollout(node, dt, t_end)`: build, hash, cached-library lookup, call, Trajectory."""
+    """`dmp.rollout(node, dt, t_end)`: certificate memo, open-loop rollout memo (both keyed
+    by the node's content), run, Trajectory."""
 
     name = "cdmp dmp.rollout() end to end (cached)"
 
@@ -532,16 +535,30 @@ def bench_batch(n_dims=6, n_basis=30, n_variants=1000, n_steps=1000, repeats=3, 
         res["modes"][f"{nt} thread(s)"] = {
             "median_s": med, "min_s": float(min(ts)), "steps_per_s": n_variants * n_steps / med,
             "build_or_load_s": build, "max_diff_vs_checked": same}
+    # the open-loop method per variant (dmp.batch.OpenLoopBatch), one core
+    t0 = time.perf_counter()
+    ob = batch.OpenLoopBatch(prim, dt, n_steps)
+    build = time.perf_counter() - t0
+    ts, Yo = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        Yo = ob.rollout(P)
+        ts.append(time.perf_counter() - t0)
+    med = float(np.median(ts))
+    res["modes"]["open loop, 1 core"] = {
+        "median_s": med, "min_s": float(min(ts)), "steps_per_s": n_variants * n_steps / med,
+        "build_or_load_s": build, "max_diff_vs_checked": float(np.abs(Yo[:n_check] - Y).max())}
     log(format_batch(res))
     return res
 
 
 def format_batch(res) -> str:
     lines = [f"\nBatch: {res['n_variants']} variants x {res['n_steps']} RK4 steps at "
-             f"({res['n_dims']}, {res['n_basis']}), one compiled function; agreement with "
+             f"({res['n_dims']}, {res['n_basis']}), one compiled function (and the open-loop "
+             f"method per variant); agreement with "
              f"dmp.rollout {res['agreement_vs_rollout']:.1e}"]
     for mode, r in res["modes"].items():
-        lines.append(f"  {mode:12s} median {r['median_s']:.3f} s (min {r['min_s']:.3f}) -> "
+        lines.append(f"  {mode:17s} median {r['median_s']:.3f} s (min {r['min_s']:.3f}) -> "
                      f"{r['steps_per_s']:.3g} RK4 steps/s   [codegen+gcc or load "
                      f"{r['build_or_load_s']:.2f} s]")
     return "\n".join(lines)

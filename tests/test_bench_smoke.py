@@ -136,16 +136,31 @@ def test_open_loop_rollout_matches_rollout(prim):
     assert np.abs(ol.positions() - ref).max() <= 1e-12 * np.abs(ref).max()
 
 
-def test_rollout_memo_reuses_equal_systems_and_never_a_different_one(bench, prim):
+def test_open_loop_batch_matches_rollout(prim):
+    variants = [{"scale": 1.2, "rotation": 0.3, "time_scale": 1.5, "offset": [0.5, -1.0]},
+                {"scale": 0.6, "time_scale": 0.7}]
+    Y = batch.OpenLoopBatch(prim, 1e-3, 40).rollout(batch.pack_variants(prim, variants))
+    for j, v in enumerate(variants):
+        ref = dmp.rollout(prim.modulate(**v), 1e-3, 0.04).y
+        assert Y[j].shape == ref.shape
+        assert np.abs(Y[j] - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+@pytest.mark.parametrize("memo", ["_open_memo", "_memo"])
+def test_rollout_memo_reuses_equal_systems_and_never_a_different_one(bench, prim, memo,
+                                                                     monkeypatch):
     from dmp import integrate
 
+    if memo == "_memo":  # the closed-loop path (no compiler for the open loop)
+        monkeypatch.setattr(integrate, "_open_loop_applies", lambda node: False)
+    table = getattr(integrate, memo)
     a = dmp.rollout(prim.modulate(), 1e-3, 0.02)
-    size = len(integrate._memo)
+    size = len(table)
     b = dmp.rollout(prim.modulate(), 1e-3, 0.02)  # a new but equal node: a memo hit
-    assert len(integrate._memo) == size and np.array_equal(a.x, b.x)
+    assert len(table) == size and np.array_equal(a.x, b.x)
     other = dmp.learn(*bench.synthetic_demo(2), n_basis=5, alpha_z=80.0, beta_z=20.0)
     c = dmp.rollout(other.modulate(), 1e-3, 0.02)
-    assert len(integrate._memo) == size + 1 and np.abs(c.y - a.y).max() > 0
+    assert len(table) == size + 1 and np.abs(c.y - a.y).max() > 0
     d = dmp.rollout(prim.modulate(), 2e-3, 0.04)  # same system, other dt: another entry
-    assert len(integrate._memo) == size + 2 and d.compiled
+    assert len(table) == size + 2 and d.compiled
     assert np.abs(d.y[10] - a.y[-1]).max() < 1e-6  # t = 0.02 s both, coarser step
