@@ -252,6 +252,7 @@ class OpenLoopBatch:
         self.raw_lin.bind([self._v0, self._r, self._W], [self._Y])
         self._phi = np.empty((prim.n_basis + 1, 4 * S))
         self._phi[-1] = 1.0  # the constant part rides in the same product
+        self._work = np.empty((prim.n_basis, 4 * S)) if prim.kind == "rhythmic" else None
         self._UT, self._WT = np.empty((4 * S, n)), np.empty((2, S * n))
 
     def rollout(self, P: np.ndarray) -> np.ndarray:
@@ -272,7 +273,7 @@ class OpenLoopBatch:
             self._k[0] = k
             self.raw_stages.run()
             st = self._S.reshape(S, 4, -1).transpose(1, 0, 2).reshape(4 * S, -1).T
-            self._phi[:-1] = openloop.features_at(prim, st)
+            openloop.features_at(prim, st, out=self._phi[:-1], work=self._work)
             np.matmul(self._phi.T, MC.T, out=self._UT)
             Rm, G = openloop.linear_step(prim.alpha_z, prim.beta_z, prim.tau * k, self.dt)
             np.matmul(G, self._UT.reshape(4, S * n), out=self._WT)

@@ -157,16 +157,21 @@ def _centres(kind: str, n_basis: int, alpha_s: float):
     return c, h
 
 
-def features_at(prim, stages: np.ndarray) -> np.ndarray:
+def features_at(prim, stages: np.ndarray, out: np.ndarray | None = None,
+                work: np.ndarray | None = None) -> np.ndarray:
     """Basis features of `prim` at its stage phases, shape (N, n_points).
 
     `stages` has shape (n_phase, n_points). The same real functions as
     `dmp.basis.gaussian_features` (max-shifted) and `dmp.basis.von_mises_features`.
+    `out` (and, for a rhythmic primitive, `work`), of shape (N, n_points), are filled
+    instead of allocating: fresh large arrays cost page faults on every call.
     """
     c, h = _centres(prim.kind, prim.n_basis, prim.alpha_s)
+    shape = (prim.n_basis, stages.shape[1])
+    a = np.empty(shape) if out is None else out
     if prim.kind == "discrete":
         s = stages[0]
-        a = np.subtract(s, c[:, None])
+        np.subtract(s, c[:, None], out=a)
         np.multiply(a, a, out=a)
         np.multiply(a, -h[:, None], out=a)
         np.subtract(a, a.max(axis=0), out=a)
@@ -176,13 +181,15 @@ def features_at(prim, stages: np.ndarray) -> np.ndarray:
         return a
     x1, x2 = stages[0], stages[1]
     r = np.sqrt(x1 * x1 + x2 * x2)
-    a = np.multiply(np.cos(c)[:, None], x1 / r)
-    a += np.sin(c)[:, None] * (x2 / r)
-    a -= 1.0
+    b = np.empty(shape) if work is None else work
+    np.multiply(np.cos(c)[:, None], x1 / r, out=a)
+    np.multiply(np.sin(c)[:, None], x2 / r, out=b)
+    np.add(a, b, out=a)
+    np.subtract(a, 1.0, out=a)
     np.multiply(a, h[:, None], out=a)
     np.maximum(a, CLIP, out=a)
     np.exp(a, out=a)
-    a /= a.sum(axis=0)
+    np.divide(a, a.sum(axis=0), out=a)
     return a
 
 
@@ -244,6 +251,8 @@ class OpenLoopRollout:
         self._rows = np.cumsum([0] + [tm.leaf.primitive.n_basis for tm in self.terms])
         self._phi = np.empty((int(self._rows[-1]) + L, 4 * B))
         self.MC = np.ascontiguousarray(np.hstack([self.M, self.C]))  # weights, then constants
+        self._work = [np.empty((tm.leaf.primitive.n_basis, 4 * B))
+                      if tm.leaf.primitive.kind == "rhythmic" else None for tm in self.terms]
         self._UT, self._WT = np.empty((4 * B, self.n)), np.empty((2, B * self.n))
         # a leaf whose coefficient is the constant 1 (no weight, no window) needs no scaling
         self._unit = [bool(ca.is_equal(tm.coef, ca.SX(1.0))) for tm in self.terms]
@@ -278,10 +287,10 @@ class OpenLoopRollout:
         K = self._C.reshape(B, 4, L).transpose(2, 1, 0).reshape(L, 4 * B)
         o, rows = self._offsets, self._rows
         for i, tm in enumerate(self.terms):
-            phi = features_at(tm.leaf.primitive, S[:, o[i]:o[i + 1]].T)
+            phi = features_at(tm.leaf.primitive, S[:, o[i]:o[i + 1]].T,
+                              out=self._phi[rows[i]:rows[i + 1]], work=self._work[i])
             if not self._unit[i]:
                 phi *= K[i]
-            self._phi[rows[i]:rows[i + 1]] = phi
         self._phi[rows[-1]:] = K
         # the input at every stage, as (4B, n) = (stage, step, dim): contiguous per stage
         np.matmul(self._phi.T, self.MC.T, out=self._UT)

@@ -38,7 +38,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import dmp  # noqa: E402
-from dmp import basis, batch, codegen, integrate  # noqa: E402
+from dmp import basis, batch, codegen, integrate, openloop  # noqa: E402
 
 CONFIGS = ((2, 50), (6, 30), (50, 60))
 DT = 1e-3
@@ -594,6 +594,17 @@ print(t1 - t0, t2 - t1, t3 - t2)
 """
 
 
+_OPEN_LOAD_SNIPPET = r"""
+import sys, time
+sys.path.insert(0, {root!r}); sys.path.insert(0, {root!r} + "/scripts")
+import bench_rollout as b
+from dmp import openloop
+node = b.composition({k}, {n_dims}, {n_basis}, {n_steps})
+t0 = time.perf_counter(); openloop.OpenLoopRollout(node, b.DT, {n_steps})
+print(time.perf_counter() - t0)
+"""
+
+
 def first_use(sizes=(1, 10), n_dims=2, n_basis=50, n_steps=1000, log=print) -> dict:
     """Codegen + gcc time of a fresh library, and the load time of the cached one.
 
@@ -625,6 +636,17 @@ def first_use(sizes=(1, 10), n_dims=2, n_basis=50, n_steps=1000, log=print) -> d
                 log(f"first use, {k}-primitive composition ({ds.system.n} states): codegen+gcc "
                     f"{build:.2f} s; cached: hash {1e3 * hash_s:.1f} ms + casadi.external load "
                     f"{1e3 * ext_s:.1f} ms (ctypes load {1e3 * raw_s:.1f} ms)")
+                # the open-loop path dmp.rollout takes: its two small compiled functions
+                t0 = time.perf_counter()
+                openloop.OpenLoopRollout(node, DT, n_steps)
+                ol_build = time.perf_counter() - t0
+                snippet = _OPEN_LOAD_SNIPPET.format(root=str(ROOT), k=k, n_dims=n_dims,
+                                                    n_basis=n_basis, n_steps=n_steps)
+                outp = subprocess.run([sys.executable, "-c", snippet], capture_output=True,
+                                      text=True, check=True, env=dict(os.environ))
+                res[k].update(open_loop_build_s=ol_build, open_loop_load_s=float(outp.stdout))
+                log(f"  open loop: first build (codegen+gcc) {ol_build:.2f} s; cached, in a "
+                    f"fresh process {1e3 * float(outp.stdout):.1f} ms")
         finally:
             if saved is None:
                 os.environ.pop("CDMP_CACHE_DIR", None)
@@ -652,32 +674,46 @@ def machine() -> dict:
 
 
 def targets(configs, batch_res, first) -> list[str]:
-    """The issue's targets, each with the measured ratio and PASS / MISS."""
+    """The issue's targets, each with the measured ratio and PASS / MISS.
+
+    "cdmp compiled" is what `dmp.rollout` runs: the open-loop path (`dmp.openloop`),
+    prepared once and run, like every peer's prepared DMP object; its end-to-end call
+    and the closed-loop compiled function are reported next to it.
+    """
     out = []
     for res in configs:
         rows = res["runners"]
-        cd = rows[CdmpCompiled.name]["median_s"]
         tag = f"({res['n_dims']}, {res['n_basis']})"
+        c_loop = rows[CReference.name]["median_s"]
         mp = rows.get("movement_primitives rk4-cython")
+        ol = rows.get(CdmpOpenLoop.name)
+        cd = (ol or rows[CdmpCompiled.name])["median_s"]
         if mp:
             r = mp["median_s"] / cd
-            out.append(f"{tag} cdmp vs movement_primitives rk4-cython: {r:.0f}x faster "
-                       f"(target >= 30x) {'PASS' if r >= 30 else 'MISS'}")
-        r = cd / rows[CReference.name]["median_s"]
-        out.append(f"{tag} cdmp / hand-written C: {r:.2f} (target <= 1.5) "
-                   f"{'PASS' if r <= 1.5 else 'MISS'}")
-        ol = rows.get(CdmpOpenLoop.name)
-        if ol and mp:
-            out.append(f"{tag}   open-loop path: {mp['median_s'] / ol['median_s']:.0f}x faster "
-                       f"than rk4-cython, {ol['median_s'] / rows[CReference.name]['median_s']:.2f}"
-                       f" of the C loop")
+            out.append(f"{tag} cdmp (open loop) vs movement_primitives rk4-cython: {r:.0f}x "
+                       f"faster (target >= 30x) {'PASS' if r >= 30 else 'MISS'}")
+        out.append(f"{tag} cdmp (open loop) / hand-written C: {cd / c_loop:.2f} (target <= "
+                   f"1.5) {'PASS' if cd / c_loop <= 1.5 else 'MISS'}")
+        e2e, closed = rows.get(CdmpEndToEnd.name), rows[CdmpCompiled.name]["median_s"]
+        if e2e and mp:
+            out.append(f"{tag}   dmp.rollout() end to end: {mp['median_s'] / e2e['median_s']:.0f}x"
+                       f" faster than rk4-cython, {e2e['median_s'] / c_loop:.2f} of the C loop")
+        if mp:
+            out.append(f"{tag}   closed-loop compiled function: {mp['median_s'] / closed:.0f}x "
+                       f"faster than rk4-cython, {closed / c_loop:.2f} of the C loop")
     if batch_res:
-        one = batch_res["modes"].get("1 thread(s)")
+        one = {k: m for k, m in batch_res["modes"].items() if k.startswith(("1 thread", "open"))}
         if one:
+            best = max(one, key=lambda k: one[k]["steps_per_s"])
+            sps = one[best]["steps_per_s"]
             out.append(f"batch {batch_res['n_variants']} variants at ({batch_res['n_dims']}, "
-                       f"{batch_res['n_basis']}), 1 core: {one['steps_per_s']:.3g} RK4 steps/s "
-                       f"(target >= 1e6) {'PASS' if one['steps_per_s'] >= 1e6 else 'MISS'}")
+                       f"{batch_res['n_basis']}), 1 core ({best}): {sps:.3g} RK4 steps/s "
+                       f"(target >= 1e6) {'PASS' if sps >= 1e6 else 'MISS'}")
     for k, r in (first or {}).items():
+        if "open_loop_load_s" in r:
+            out.append(f"{k}-primitive open loop: cached build {1e3 * r['open_loop_load_s']:.1f}"
+                       f" ms (target < 50 ms) {'PASS' if r['open_loop_load_s'] < 0.05 else 'MISS'}"
+                       f"; codegen+gcc {r['open_loop_build_s']:.2f} s")
         load = r["hash_s"] + r["load_external_s"]
         out.append(f"{k}-primitive: cached load {1e3 * load:.1f} ms (target < 50 ms) "
                    f"{'PASS' if load < 0.05 else 'MISS'}; codegen+gcc {r['codegen_gcc_s']:.2f} s"
