@@ -207,7 +207,8 @@ class OpenLoopBatch:
     dt : float
     n_steps : int
 
-    Raises RuntimeError without a C compiler.
+    Raises RuntimeError without a C compiler. One instance owns its buffers: do not run
+    it from two threads at once.
     """
 
     def __init__(self, primitive, dt: float, n_steps: int):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -190,12 +191,14 @@ def _open_loop_states(node, dt: float, n_steps: int):
 
     def make():
         try:
-            return OpenLoopRollout(node, dt, n_steps, full=True)
+            return OpenLoopRollout(node, dt, n_steps, full=True), threading.Lock()
         except RuntimeError:  # no compiler after all: the default path decides
             return None
 
-    ol = _memoised(_open_memo, (node_key(node), dt.hex(), n_steps), make)
-    if ol is None:
+    hit = _memoised(_open_memo, (node_key(node), dt.hex(), n_steps), make)
+    if hit is None:
         return None
-    ol.run()
-    return ol.states(), ol.tau  # a fresh array: the buffers stay with the memo
+    ol, lock = hit
+    with lock:  # one set of buffers per memo entry: one rollout at a time through it
+        ol.run()
+        return ol.states(), ol.tau  # a fresh array: the buffers stay with the memo

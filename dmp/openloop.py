@@ -205,7 +205,9 @@ class OpenLoopRollout:
         Also keep the phases, for `states()` (every state, in the layout of
         `dmp.compose.build`).
 
-    Raises RuntimeError without a C compiler (the passes 1 and 4 are compiled).
+    Raises RuntimeError without a C compiler (the passes 1 and 4 are compiled). One
+    instance owns its buffers: do not run it from two threads at once (`dmp.rollout`
+    locks its memoised instances).
     """
 
     def __init__(self, node, dt: float, n_steps: int, full: bool = False):

@@ -81,3 +81,15 @@ def test_long_rollouts_run_in_blocks(prims, monkeypatch):
 def test_without_a_compiler_the_default_path_runs(prims, monkeypatch):
     monkeypatch.setattr(codegen, "compiler", lambda: None)
     assert not integrate._open_loop_applies(prims["A"].modulate())
+
+
+def test_threads_sharing_one_memo_entry_get_the_right_rollout(prims):
+    """The memoised open loop owns one set of buffers: concurrent calls must not mix."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    node = prims["A"].modulate(scale=1.3)
+    ref = integrate.rollout(node, 1e-3, 1.0)
+    with ThreadPoolExecutor(4) as ex:
+        outs = list(ex.map(lambda _: integrate.rollout(node, 1e-3, 1.0), range(16)))
+    for o in outs:
+        np.testing.assert_array_equal(o.x, ref.x)
