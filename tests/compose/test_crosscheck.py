@@ -89,6 +89,7 @@ def test_single_primitive_agrees(small, which):
     # tight: a discrete leaf up to its rate fraction; an oscillator (no coupling) at the
     # full min(transformation rate, radius rate)
     assert r.tight, (float(r.monolithic.rate), float(r.composed.rate))
+    assert r.monolithic.rate <= r.composed.rate * Fraction(102, 100)
     if which == "circle":
         assert r.composed.rate == 3 * Fraction(0.8) ** 2 - 1
         assert r.composed_metric_rate >= r.composed.rate * Fraction(98, 100)
@@ -100,6 +101,7 @@ def test_rhythmic_plus_rhythmic_agrees(small):
     r = monolithic_crosscheck(node)
     assert r.agrees, r.reason
     assert r.tight, (float(r.monolithic.rate), float(r.composed.rate))
+    assert r.monolithic.rate <= r.composed.rate * Fraction(102, 100)
     assert any("t in" in c for c in r.covers)
 
 
@@ -145,6 +147,8 @@ def test_two_phase_combinations_agree(tiny, which):
     r = monolithic_crosscheck(_combination(tiny, which), budget=8000)
     assert r.agrees, r.reason
     assert r.tight, (float(r.monolithic.rate), float(r.composed.rate))
+    # the wording: no higher than the composed rate plus tolerance
+    assert r.monolithic.rate <= r.composed.rate * Fraction(102, 100)
     assert r.composed_metric_rate >= r.composed.rate
     if which == "sequence":
         assert any(c.startswith("t in [0, 1.3]") for c in r.covers)
