@@ -211,9 +211,15 @@ class OpenLoopBatch:
     it from two threads at once.
     """
 
+    MAX_FEATURES = 2**25  # doubles of features held at once (256 MB)
+
     def __init__(self, primitive, dt: float, n_steps: int):
         self.prim, self.dt, self.n_steps = primitive, float(dt), int(n_steps)
         prim, n, S = primitive, primitive.n_dims, self.n_steps
+        if 4 * S * (prim.n_basis + 1) > self.MAX_FEATURES:
+            raise ValueError(f"OpenLoopBatch holds the features of all {S} steps at once: "
+                             f"at most {self.MAX_FEATURES // (4 * (prim.n_basis + 1))} steps "
+                             "for this primitive (use batch_rollout for longer rollouts)")
         ph, k = ca.SX.sym("ph", prim.n_phase), ca.SX.sym("k")
         dt = self.dt
 
@@ -264,6 +270,9 @@ class OpenLoopBatch:
         prim, n, S = self.prim, self.prim.n_dims, self.n_steps
         az_bz = prim.alpha_z * prim.beta_z
         P = np.asarray(P, dtype=float)
+        if P.ndim != 2 or P.shape[0] != parameter_size(n):
+            raise ValueError(f"expected variants of shape ({parameter_size(n)}, V), got "
+                             f"{P.shape} (see pack_variants)")
         out = np.empty((P.shape[1], S + 1, n))
         for j in range(P.shape[1]):
             p = P[:, j]

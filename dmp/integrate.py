@@ -91,17 +91,27 @@ def cached_rollout_function(system, dt: float, n_steps: int,
     return _memoised(_memo, key, make)
 
 
-def _memoised(memo: OrderedDict, key, make):
-    """``memo[key]``, made by `make()` on a miss (None is not stored); LRU of _MEMO_SIZE."""
-    hit = memo.get(key)
-    if hit is not None:
-        memo.move_to_end(key)
-        return hit
+_memo_lock = threading.Lock()
+
+
+def _memoised(memo: OrderedDict, key, make, size: int = _MEMO_SIZE):
+    """``memo[key]``, made by `make()` on a miss (None is not stored); LRU of `size`.
+
+    Thread-safe; `make` runs outside the lock (two threads may both make a missing entry:
+    the last one is kept, both are valid).
+    """
+    with _memo_lock:
+        hit = memo.get(key)
+        if hit is not None:
+            memo.move_to_end(key)
+            return hit
     hit = make()
     if hit is not None:
-        memo[key] = hit
-        if len(memo) > _MEMO_SIZE:
-            memo.popitem(last=False)
+        with _memo_lock:
+            memo[key] = hit
+            memo.move_to_end(key)
+            while len(memo) > size:
+                memo.popitem(last=False)
     return hit
 
 
@@ -174,6 +184,9 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
 
 
 # --- open loop: the forcing precomputed -----------------------------------------------------
+# Entries keep their block buffers (up to ~8 MB each: preallocated, they save the page
+# faults of fresh arrays on every call), so fewer of them than of compiled functions.
+OPEN_MEMO_SIZE = 8
 _open_memo: OrderedDict = OrderedDict()
 
 
@@ -195,10 +208,12 @@ def _open_loop_states(node, dt: float, n_steps: int):
         except RuntimeError:  # no compiler after all: the default path decides
             return None
 
-    hit = _memoised(_open_memo, (node_key(node), dt.hex(), n_steps), make)
+    hit = _memoised(_open_memo, (node_key(node), dt.hex(), n_steps), make, OPEN_MEMO_SIZE)
     if hit is None:
         return None
     ol, lock = hit
     with lock:  # one set of buffers per memo entry: one rollout at a time through it
         ol.run()
-        return ol.states(), ol.tau  # a fresh array: the buffers stay with the memo
+        X = ol.states()  # a fresh array: the block buffers stay with the memo
+        ol.release()  # the results do not
+        return X, ol.tau

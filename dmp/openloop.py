@@ -16,7 +16,10 @@ passes instead of evaluating the full right-hand side 4 times per step:
 4. the recurrence ``v+ = R v + w`` over the steps (compiled).
 
 The same RK4 as the closed-loop rollout, in exact arithmetic; in floats the operations are
-ordered differently (agreement to about 1e-15 of the extent, tests/test_openloop.py).
+ordered differently: positions agree to about 1e-14 of their extent (tests/test_openloop.py).
+The scaled velocities z lose digits in proportion to a large offset (z is small next to
+``alpha_z beta_z y``, which cancels against the input): 4e-14 of their extent at an offset
+of 9, 2e-11 at 5000.
 Exponents below -700 are clipped to -700 before `exp`: those terms are below 1e-304 of the
 largest one (which is 1 after the max shift) and vanish in the normalised sum either way,
 and numpy's vector `exp` would take its slow path on underflow.
@@ -218,11 +221,11 @@ class OpenLoopRollout:
         self.n, self.n_steps, self.dt, self.full = node.n_dims, int(n_steps), float(dt), full
         t = ca.SX.sym("t")
         self.terms = leaf_terms(node, t)
-        az_bz = alpha_z * beta_z
         Ms, cs = [], []
         for tm in self.terms:
             lf, p = tm.leaf, tm.leaf.primitive
             aR = lf.scale * lf.rotation
+            az_bz = p.alpha_z * p.beta_z  # the leaf's own, as `Modulated.input` (equal to 1e-9)
             Ms.append(aR @ p.weights.T)
             cs.append(aR @ (az_bz * p.goal) + az_bz * lf.offset)
         self.M = np.ascontiguousarray(np.hstack(Ms))  # (n, sum N_l)
@@ -258,11 +261,13 @@ class OpenLoopRollout:
         self._UT, self._WT = np.empty((4 * B, self.n)), np.empty((2, B * self.n))
         # a leaf whose coefficient is the constant 1 (no weight, no window) needs no scaling
         self._unit = [bool(ca.is_equal(tm.coef, ca.SX(1.0))) for tm in self.terms]
-        self.Y = np.empty((self.n_steps, 2 * self.n))
-        self.phases = np.empty((self.n_steps, P)) if full else None
+        self.Y = self.phases = None
 
     def run(self) -> None:
+        """Roll out; the results (`positions()`, `states()`) are held until `release()`."""
         v, ph, B = self.yz0.copy(), self.ph0.copy(), self.block
+        self.Y = np.empty((self.n_steps, 2 * self.n))
+        self.phases = np.empty((self.n_steps, self.ph0.size)) if self.full else None
         for k0 in range(0, self.n_steps, B):
             m = min(B, self.n_steps - k0)  # the last block runs whole, its tail is dropped
             self._ph_in[:] = ph
@@ -299,6 +304,10 @@ class OpenLoopRollout:
         np.matmul(self.G, self._UT.reshape(4, B * n), out=self._WT)
         self._W[:, :n] = self._WT[0].reshape(B, n)
         self._W[:, n:] = self._WT[1].reshape(B, n)
+
+    def release(self) -> None:
+        """Drop the last results (a memoised instance should not hold a long rollout)."""
+        self.Y = self.phases = None
 
     def positions(self) -> np.ndarray:
         """Positions after run(), shape (n_steps + 1, n)."""

@@ -154,6 +154,7 @@ def test_rollout_memo_reuses_equal_systems_and_never_a_different_one(bench, prim
     if memo == "_memo":  # the closed-loop path (no compiler for the open loop)
         monkeypatch.setattr(integrate, "_open_loop_applies", lambda node: False)
     table = getattr(integrate, memo)
+    table.clear()  # an LRU at its size would evict instead of growing
     a = dmp.rollout(prim.modulate(), 1e-3, 0.02)
     size = len(table)
     b = dmp.rollout(prim.modulate(), 1e-3, 0.02)  # a new but equal node: a memo hit

@@ -93,3 +93,24 @@ def test_threads_sharing_one_memo_entry_get_the_right_rollout(prims):
         outs = list(ex.map(lambda _: integrate.rollout(node, 1e-3, 1.0), range(16)))
     for o in outs:
         np.testing.assert_array_equal(o.x, ref.x)
+
+
+def test_leaves_keep_their_own_gains_within_the_shared_tolerance(prims, monkeypatch):
+    """alpha_z may differ by up to 1e-9 between leaves of one tree (shared_constants): each
+    leaf's constant input uses its own alpha_z beta_z, as the built graph does."""
+    import dataclasses
+
+    b = dataclasses.replace(prims["B"], alpha_z=prims["B"].alpha_z * (1 + 9e-10))
+    node = dmp.parallel([prims["A"].modulate(), b.modulate(offset=[500.0, -500.0])],
+                        [1.0, 1.0])
+    fast, ref, used = _both(node, monkeypatch)
+    assert used == 1
+    ext = np.abs(ref.y).max(axis=0)
+    assert (np.abs(fast.y - ref.y) <= 1e-13 * ext).all()
+
+
+def test_the_memo_does_not_keep_the_trajectory(prims):
+    integrate._open_memo.clear()
+    integrate.rollout(prims["A"].modulate(), 1e-3, 2.0)
+    (ol, _lock), = integrate._open_memo.values()
+    assert ol.Y is None and ol.phases is None
