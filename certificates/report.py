@@ -41,7 +41,8 @@ RULES = {
     "constant-lmi": "constant metric from an LMI, re-checked exactly (rationals) and by "
                     "interval arithmetic",
     "exact:linear-scalar": "scalar linear system: constant Jacobian, exact rate",
-    "given-metric (polar)": "given metric checked by interval arithmetic (polar coordinates)",
+    "exact:polar-radius": "oscillator in polar coordinates: the angle a clock, the radius "
+                          "contracting at 3 r_in^2 - gamma^2, exact",
     "given-metric": "given metric checked by interval arithmetic over the region",
     "sos": "polynomial metric by sum of squares, identities checked exactly",
 }

@@ -119,7 +119,7 @@ def rhythmic_phase_certificate(gamma: float, label: str, annulus=(0.8, 1.5),
     return Certificate(property="transverse_contraction", status=CERTIFIED, rate=rate,
                        metric=[[Fraction(1)]], cond=1.0, region=region,
                        method="exact:polar-radius", checks=checks,
-                       extra={"label": label, "r_in": r_in})
+                       extra={"label": label})
 
 
 @lru_cache(maxsize=256)
