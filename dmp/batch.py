@@ -220,33 +220,16 @@ class OpenLoopBatch:
             raise ValueError(f"OpenLoopBatch holds the features of all {S} steps at once: "
                              f"at most {self.MAX_FEATURES // (4 * (prim.n_basis + 1))} steps "
                              "for this primitive (use batch_rollout for longer rollouts)")
-        ph, k = ca.SX.sym("ph", prim.n_phase), ca.SX.sym("k")
-        dt = self.dt
-
-        def rate(x):
-            return prim.phase_rate(x, k)
-
-        k1 = rate(ph)
-        s2 = ph + dt / 2 * k1
-        k2 = rate(s2)
-        s3 = ph + dt / 2 * k2
-        k3 = rate(s3)
-        s4 = ph + dt * k3
-        k4 = rate(s4)
-        nxt = ph + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        step = ca.Function("batch_stage", [ph, k], [nxt, k, ca.horzcat(ph, s2, s3, s4)])
+        ph, k, t = ca.SX.sym("ph", prim.n_phase), ca.SX.sym("k"), ca.SX.sym("t")
+        nxt, stages = openloop.rk4_stages(lambda x, _t: prim.phase_rate(x, k), ph, t,
+                                          self.dt)
+        step = ca.Function("batch_stage", [ph, k], [nxt, k, ca.horzcat(*stages)])
+        # k rides along as a second accumulator: constant, not repeated per step
         acc = step.mapaccum("batch_stage_acc", S, [0, 1], [0, 1])
         p0, kk = ca.MX.sym("phase0", prim.n_phase), ca.MX.sym("k")
-        _, _, stages = acc(p0, kk)
-        stage_fn = ca.Function("cdmp_batch_stages", [p0, kk], [stages])
-        v, w, r = ca.SX.sym("v", 2 * n), ca.SX.sym("w", 2 * n), ca.SX.sym("r", 4)
-        y, z = v[:n], v[n:]
-        vn = ca.vertcat(r[0] * y + r[1] * z + w[:n], r[2] * y + r[3] * z + w[n:])
-        lstep = ca.Function("batch_lin", [v, r, w], [vn, r, vn[:n]])
-        lacc = lstep.mapaccum("batch_lin_acc", S, [0, 1], [0, 1])
-        v0, r0, W = ca.MX.sym("v0", 2 * n), ca.MX.sym("r", 4), ca.MX.sym("W", 2 * n, S)
-        _, _, Y = lacc(v0, r0, W)
-        lin_fn = ca.Function("cdmp_batch_linear", [v0, r0, W], [Y])
+        _, _, St = acc(p0, kk)
+        stage_fn = ca.Function("cdmp_batch_stages", [p0, kk], [St])
+        lin_fn = openloop.recurrence_function(n, S)
         self.raw_stages, self.raw_lin = codegen.raw_function(stage_fn), \
             codegen.raw_function(lin_fn)
         if self.raw_stages is None or self.raw_lin is None:
@@ -255,7 +238,7 @@ class OpenLoopBatch:
         self._S = np.empty((4 * S, prim.n_phase))
         self.raw_stages.bind([self._ph0, self._k], [self._S])
         self._v0, self._r, self._W = np.empty(2 * n), np.empty(4), np.empty((S, 2 * n))
-        self._Y = np.empty((S, n))
+        self._Y = np.empty((S, 2 * n))
         self.raw_lin.bind([self._v0, self._r, self._W], [self._Y])
         self._phi = np.empty((prim.n_basis + 1, 4 * S))
         self._phi[-1] = 1.0  # the constant part rides in the same product
@@ -282,16 +265,14 @@ class OpenLoopBatch:
             self._ph0[:] = prim.phase_start(0.0, k)
             self._k[0] = k
             self.raw_stages.run()
-            st = self._S.reshape(S, 4, -1).transpose(1, 0, 2).reshape(4 * S, -1).T
+            st = openloop.stage_major(self._S, S).T
             openloop.features_at(prim, st, out=self._phi[:-1], work=self._work)
             np.matmul(self._phi.T, MC.T, out=self._UT)
             Rm, G = openloop.linear_step(prim.alpha_z, prim.beta_z, prim.tau * k, self.dt)
-            np.matmul(G, self._UT.reshape(4, S * n), out=self._WT)
-            self._W[:, :n] = self._WT[0].reshape(S, n)
-            self._W[:, n:] = self._WT[1].reshape(S, n)
+            openloop.combine_stages(G, self._UT, self._WT, self._W)
             self._r[:] = Rm.ravel()
             y0 = aR @ prim.y0 + b
             self._v0[:n], self._v0[n:] = y0, prim.tau * aR @ prim.yd0
             self.raw_lin.run()
-            out[j, 0], out[j, 1:] = y0, self._Y
+            out[j, 0], out[j, 1:] = y0, self._Y[:, :n]
         return out

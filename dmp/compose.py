@@ -103,7 +103,7 @@ def build(node, form: str = "rollout") -> DMPSystem:
     form "interval" is the same motion written for a monolithic interval proof
     (`dmp.crosscheck`): features without the max shift, and each oscillator in polar
     coordinates, its radius r a state (``dr/dt = r (gamma^2 - r^2)``, as in
-    `dmp.structure.hopf_polar`) and its angle the clock ``phi0 + t/(tau k)`` (the
+    `dmp.structure.hopf_radial_rate`) and its angle the clock ``phi0 + t/(tau k)`` (the
     forcing depends on the angle only). That system is time-varying when a rhythmic
     leaf is present.
     """

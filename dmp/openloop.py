@@ -80,18 +80,27 @@ def _phase_rate(term: LeafTerm, ph: ca.SX, t: ca.SX) -> ca.SX:
     return prim.phase_rate(ph, term.leaf.time_scale, started=started)
 
 
+def rk4_stages(rate, ph, t, dt: float):
+    """Classical RK4 on the phases alone, as `dmp.integrate.rk4_step` does it on the whole
+    state: (next phases, the four stage phases); stage j is evaluated at time
+    t, t + dt/2, t + dt/2, t + dt. `rate(x, time)` gives the phases' rates."""
+    k1 = rate(ph, t)
+    s2 = ph + dt / 2 * k1
+    k2 = rate(s2, t + dt / 2)
+    s3 = ph + dt / 2 * k2
+    k3 = rate(s3, t + dt / 2)
+    s4 = ph + dt * k3
+    k4 = rate(s4, t + dt)
+    return ph + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), (ph, s2, s3, s4)
+
+
 def stage_function(terms: list[LeafTerm], t: ca.SX, dt: float, n_steps: int) -> ca.Function:
     """``(phase0 (P,), times (1, S)) -> (stage phases (P, 4S), coefs (L, 4S), phases (P, S))``.
 
-    Column ``4 k + j`` holds stage j of step k (stage times t, t + dt/2, t + dt/2, t + dt,
-    as in `dmp.integrate.rk4_step`).
+    Column ``4 k + j`` holds stage j of step k (see `rk4_stages`).
     """
     sizes = [tm.leaf.primitive.n_phase for tm in terms]
     ph, tt = ca.SX.sym("ph", sum(sizes)), ca.SX.sym("t")
-    parts, k = [], 0
-    for n in sizes:
-        parts.append(ph[k:k + n])
-        k += n
     coefs = ca.Function("coefs", [t], [ca.vertcat(*[tm.coef for tm in terms])])
 
     def rate(x, time):
@@ -101,22 +110,29 @@ def stage_function(terms: list[LeafTerm], t: ca.SX, dt: float, n_steps: int) -> 
             k += n
         return ca.vertcat(*xs)
 
-    k1 = rate(ph, tt)
-    s2 = ph + dt / 2 * k1
-    k2 = rate(s2, tt + dt / 2)
-    s3 = ph + dt / 2 * k2
-    k3 = rate(s3, tt + dt / 2)
-    s4 = ph + dt * k3
-    k4 = rate(s4, tt + dt)
-    nxt = ph + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    stages = ca.horzcat(ph, s2, s3, s4)
+    nxt, stages = rk4_stages(rate, ph, tt, dt)
     cs = ca.horzcat(coefs(tt), coefs(tt + dt / 2), coefs(tt + dt / 2), coefs(tt + dt))
-    step = ca.Function("stage_step", [ph, tt], [nxt, stages, cs, nxt])
+    step = ca.Function("stage_step", [ph, tt], [nxt, ca.horzcat(*stages), cs, nxt])
     acc = step.mapaccum("stage_acc", n_steps, 1)
     ph0, times = ca.MX.sym("phase0", sum(sizes)), ca.MX.sym("times", 1, n_steps)
     _, S, C, P = acc(ph0, times)
     return ca.Function("cdmp_openloop_stages", [ph0, times], [S, C, P],
                        ["phase0", "times"], ["stages", "coefs", "phases"])
+
+
+def stage_major(S: np.ndarray, n_steps: int) -> np.ndarray:
+    """Rows ``4 k + j`` (step k, stage j) reordered to ``j n_steps + k``: each stage's rows
+    contiguous, as `combine_stages` reads them."""
+    return S.reshape(n_steps, 4, -1).transpose(1, 0, 2).reshape(4 * n_steps, -1)
+
+
+def combine_stages(G: np.ndarray, UT: np.ndarray, WT: np.ndarray, W: np.ndarray) -> None:
+    """``W[k] = (sum_j G[0, j] u_jk, sum_j G[1, j] u_jk)``: the recurrence's input (S, 2n)
+    from the stage inputs UT (4S, n), stage-major; WT (2, S n) is work space."""
+    S, n = W.shape[0], UT.shape[1]
+    np.matmul(G, UT.reshape(4, S * n), out=WT)
+    W[:, :n] = WT[0].reshape(S, n)
+    W[:, n:] = WT[1].reshape(S, n)
 
 
 def linear_step(alpha_z: float, beta_z: float, tau: float, dt: float):
@@ -139,17 +155,19 @@ def linear_step(alpha_z: float, beta_z: float, tau: float, dt: float):
     return R, G
 
 
-def recurrence_function(n: int, R: np.ndarray, n_steps: int) -> ca.Function:
-    """``(v0 (2n,), W (2n, S)) -> (y, z) after every step (2n, S)``: ``y+ = R00 y + R01 z +
-    W_y``, ``z+ = R10 y + R11 z + W_z`` per dimension."""
-    v, w = ca.SX.sym("v", 2 * n), ca.SX.sym("w", 2 * n)
+def recurrence_function(n: int, n_steps: int) -> ca.Function:
+    """``(v0 (2n,), r (4,), W (2n, S)) -> (y, z) after every step (2n, S)``: ``y+ = r0 y +
+    r1 z + W_y``, ``z+ = r2 y + r3 z + W_z`` per dimension, r the 2 x 2 step matrix R
+    row by row (`linear_step`)."""
+    v, r, w = ca.SX.sym("v", 2 * n), ca.SX.sym("r", 4), ca.SX.sym("w", 2 * n)
     y, z = v[:n], v[n:]
-    nxt = ca.vertcat(R[0, 0] * y + R[0, 1] * z + w[:n], R[1, 0] * y + R[1, 1] * z + w[n:])
-    step = ca.Function("lin_step", [v, w], [nxt, nxt])
-    acc = step.mapaccum("lin_acc", n_steps, 1)
-    v0, W = ca.MX.sym("v0", 2 * n), ca.MX.sym("W", 2 * n, n_steps)
-    _, Y = acc(v0, W)
-    return ca.Function("cdmp_openloop_linear", [v0, W], [Y], ["v0", "W"], ["yz"])
+    nxt = ca.vertcat(r[0] * y + r[1] * z + w[:n], r[2] * y + r[3] * z + w[n:])
+    step = ca.Function("lin_step", [v, r, w], [nxt, r, nxt])
+    # r rides along as a second accumulator: constant, not repeated per step
+    acc = step.mapaccum("lin_acc", n_steps, [0, 1], [0, 1])
+    v0, r0, W = ca.MX.sym("v0", 2 * n), ca.MX.sym("r", 4), ca.MX.sym("W", 2 * n, n_steps)
+    _, _, Y = acc(v0, r0, W)
+    return ca.Function("cdmp_openloop_linear", [v0, r0, W], [Y], ["v0", "r", "W"], ["yz"])
 
 
 @functools.lru_cache(maxsize=64)
@@ -240,7 +258,7 @@ class OpenLoopRollout:
         # the features of one block take rows x 4 block doubles: keep them near 8 MB
         self.block = min(self.n_steps, BLOCK, max(64, 2**18 // rows))
         stages = stage_function(self.terms, t, self.dt, self.block)
-        linear = recurrence_function(self.n, self.R, self.block)
+        linear = recurrence_function(self.n, self.block)
         self.raw_stages, self.raw_linear = codegen.raw_function(stages), \
             codegen.raw_function(linear)
         if self.raw_stages is None or self.raw_linear is None:
@@ -251,7 +269,8 @@ class OpenLoopRollout:
         self.raw_stages.bind([self._ph_in, self._times], [self._S, self._C, self._P])
         self._v_in, self._W = np.empty(2 * self.n), np.empty((B, 2 * self.n))
         self._Y = np.empty((B, 2 * self.n))
-        self.raw_linear.bind([self._v_in, self._W], [self._Y])
+        self._r = np.ascontiguousarray(self.R.ravel())
+        self.raw_linear.bind([self._v_in, self._r, self._W], [self._Y])
         self._offsets = np.cumsum([0] + [tm.leaf.primitive.n_phase for tm in self.terms])
         self._rows = np.cumsum([0] + [tm.leaf.primitive.n_basis for tm in self.terms])
         self._phi = np.empty((int(self._rows[-1]) + L, 4 * B))
@@ -289,8 +308,8 @@ class OpenLoopRollout:
         coefficients themselves (for the constant parts) go through ONE product with the
         stacked modulated weights and constants; the stage gains combine the result.
         """
-        B, n, L = self.block, self.n, len(self.terms)
-        S = self._S.reshape(B, 4, -1).transpose(1, 0, 2).reshape(4 * B, -1)  # stage-major
+        B, L = self.block, len(self.terms)
+        S = stage_major(self._S, B)
         K = self._C.reshape(B, 4, L).transpose(2, 1, 0).reshape(L, 4 * B)
         o, rows = self._offsets, self._rows
         for i, tm in enumerate(self.terms):
@@ -301,9 +320,7 @@ class OpenLoopRollout:
         self._phi[rows[-1]:] = K
         # the input at every stage, as (4B, n) = (stage, step, dim): contiguous per stage
         np.matmul(self._phi.T, self.MC.T, out=self._UT)
-        np.matmul(self.G, self._UT.reshape(4, B * n), out=self._WT)
-        self._W[:, :n] = self._WT[0].reshape(B, n)
-        self._W[:, n:] = self._WT[1].reshape(B, n)
+        combine_stages(self.G, self._UT, self._WT, self._W)
 
     def release(self) -> None:
         """Drop the last results (a memoised instance should not hold a long rollout)."""

@@ -6,14 +6,12 @@ Checked on the CasADi graph itself, symbolically: no solver, no search. Used by
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from fractions import Fraction
 
 import casadi as ca
 import numpy as np
 
-from contraction.region import Box
 from contraction.system import System
 from dmp.canonical import hopf_rate
 
@@ -130,16 +128,6 @@ def _reads_angle_only(dsys, label, sl) -> str | None:
             return (f"state {dsys.system.names[i]} reads oscillator {label} other than "
                     "through its unit vector")
     return None
-
-
-def hopf_polar(gamma: float, tau_k: float, r_in: float, r_out: float):
-    """The oscillator in polar coordinates and its annulus as a periodic box."""
-    x, t = ca.SX.sym("x", 2), ca.SX.sym("t")
-    r = x[0]
-    f = ca.vertcat(r * (gamma**2 - r**2), 1.0 / tau_k)
-    polar = System(x=x, f=f, t=t, names=("r", "theta"))
-    region = Box((r_in, 0.0), (r_out, 2 * math.pi), periodic=(1,))
-    return polar, region, ca.diag(ca.vertcat(1, r**2))
 
 
 def hopf_radial_rate(gamma: float, r_in: float, r_out: float) -> tuple[Fraction, list[str]]:
