@@ -68,8 +68,9 @@ def compiler() -> str | None:
 def _compiler(cc: str | None, path: str | None) -> str | None:
     # a PATH search per rollout cost a third of a small rollout; keyed by what it reads
     for cand in (cc, "gcc", "cc"):
-        if cand and shutil.which(cand, path=path):
-            return shutil.which(cand, path=path)
+        found = shutil.which(cand, path=path) if cand else None
+        if found:
+            return found
     return None
 
 
