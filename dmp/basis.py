@@ -6,8 +6,26 @@ same graph numerically, so the weights are fitted to exactly what is rolled out.
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
+import mpmath  # sympy's own dependency
 import numpy as np
+
+
+@functools.lru_cache(maxsize=1024)
+def _correctly_rounded(fn: str, x: float) -> float:
+    # The basis constants enter the built graph, whose hash binds a certificate; libm's
+    # and numpy's exp/cos/sin differ in the last bit between CPUs (numpy's AVX-512 exp
+    # from its AVX2 one), the value correctly rounded from 200 bits does not.
+    with mpmath.workprec(200):
+        return float(getattr(mpmath, fn)(mpmath.mpf(x)))
+
+
+def correctly_rounded(fn: str, x: np.ndarray) -> np.ndarray:
+    """``fn`` (exp, cos or sin) of every element, correctly rounded: the same on every machine."""
+    return np.array([_correctly_rounded(fn, float(v)) for v in np.asarray(x, float).ravel()]
+                    ).reshape(np.shape(x))
 
 
 def gaussian_centres(n_basis: int, alpha_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -23,7 +41,7 @@ def gaussian_centres(n_basis: int, alpha_s: float) -> tuple[np.ndarray, np.ndarr
     """
     if n_basis < 2:
         raise ValueError("n_basis must be >= 2")
-    c = np.exp(-alpha_s * np.arange(n_basis) / (n_basis - 1))
+    c = correctly_rounded("exp", -alpha_s * np.arange(n_basis) / (n_basis - 1))
     h = np.empty(n_basis)
     h[:-1] = 1.0 / np.diff(c) ** 2
     h[-1] = h[-2]
@@ -99,7 +117,7 @@ def unit_vector(x1: ca.SX, x2: ca.SX) -> ca.SX:
 
 def von_mises_features_of_unit(u1: ca.SX, u2: ca.SX, c: np.ndarray, h: np.ndarray) -> ca.SX:
     """`von_mises_features` at the phase given as the unit vector (cos phi, sin phi)."""
-    cosd = u1 * ca.DM(np.cos(c)) + u2 * ca.DM(np.sin(c))
+    cosd = u1 * ca.DM(correctly_rounded("cos", c)) + u2 * ca.DM(correctly_rounded("sin", c))
     e = ca.exp(ca.DM(h) * (cosd - 1.0))
     return e / ca.sum1(e)
 
