@@ -24,7 +24,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from dmp import codegen, openloop
+from dmp import codegen, forcing_kernel, openloop
 from dmp.combine import Modulated
 
 
@@ -195,11 +195,11 @@ class OpenLoopRollout(openloop.OpenLoopRollout):
 class OpenLoopBatch:
     """Many modulated variants of one primitive by the open-loop method of `dmp.openloop`.
 
-    Two compiled functions serve every variant: the phase RK4 with the time scale k as an
-    input, and the linear recurrence with its 2 x 2 step matrix as an input. Per variant,
-    numpy forms the features at the stage phases (vector `exp`), ONE product with
-    ``[a R W^T | c]`` and the stage combination. The same RK4 as `dmp.rollout` of each
-    ``primitive.modulate(...)`` (to rounding; tests/test_bench_smoke.py).
+    One compiled function serves every variant for the phase RK4, with the time scale k
+    as an input; per variant, the forcing kernel (`dmp.forcing_kernel`) forms the features
+    at the stage phases, their product with ``a R W^T`` and the stage combination, and
+    runs the linear recurrence with the variant's 2 x 2 step matrix. The same RK4 as
+    `dmp.rollout` of each ``primitive.modulate(...)`` (to rounding; tests/test_bench_smoke.py).
 
     Parameters
     ----------
@@ -211,15 +211,9 @@ class OpenLoopBatch:
     it from two threads at once.
     """
 
-    MAX_FEATURES = 2**25  # doubles of features held at once (256 MB)
-
     def __init__(self, primitive, dt: float, n_steps: int):
         self.prim, self.dt, self.n_steps = primitive, float(dt), int(n_steps)
         prim, n, S = primitive, primitive.n_dims, self.n_steps
-        if 4 * S * (prim.n_basis + 1) > self.MAX_FEATURES:
-            raise ValueError(f"OpenLoopBatch holds the features of all {S} steps at once: "
-                             f"at most {self.MAX_FEATURES // (4 * (prim.n_basis + 1))} steps "
-                             "for this primitive (use batch_rollout for longer rollouts)")
         ph, k, t = ca.SX.sym("ph", prim.n_phase), ca.SX.sym("k"), ca.SX.sym("t")
         nxt, stages = openloop.rk4_stages(lambda x, _t: prim.phase_rate(x, k), ph, t,
                                           self.dt)
@@ -229,21 +223,24 @@ class OpenLoopBatch:
         p0, kk = ca.MX.sym("phase0", prim.n_phase), ca.MX.sym("k")
         _, _, St = acc(p0, kk)
         stage_fn = ca.Function("cdmp_batch_stages", [p0, kk], [St])
-        lin_fn = openloop.recurrence_function(n, S)
-        self.raw_stages, self.raw_lin = codegen.raw_function(stage_fn), \
-            codegen.raw_function(lin_fn)
-        if self.raw_stages is None or self.raw_lin is None:
+        self.raw_stages = codegen.raw_function(stage_fn)
+        self.kernel = forcing_kernel.load()
+        if self.raw_stages is None or self.kernel is None:
             raise RuntimeError("cdmp: the open-loop batch needs a C compiler")
         self._ph0, self._k = np.empty(prim.n_phase), np.empty(1)
-        self._S = np.empty((4 * S, prim.n_phase))
+        self._S = np.empty((4 * S, prim.n_phase))  # step-major stage phases
         self.raw_stages.bind([self._ph0, self._k], [self._S])
-        self._v0, self._r, self._W = np.empty(2 * n), np.empty(4), np.empty((S, 2 * n))
-        self._Y = np.empty((S, 2 * n))
-        self.raw_lin.bind([self._v0, self._r, self._W], [self._Y])
-        self._phi = np.empty((prim.n_basis + 1, 4 * S))
-        self._phi[-1] = 1.0  # the constant part rides in the same product
-        self._work = np.empty((prim.n_basis, 4 * S)) if prim.kind == "rhythmic" else None
-        self._UT, self._WT = np.empty((4 * S, n)), np.empty((2, S * n))
+        c, h = openloop.centres(prim)
+        c1, c2 = (c, None) if prim.kind == "discrete" else openloop.cos_sin(c)
+        # filled per variant, in place: the prepared calls hold their addresses
+        self._MT, self._cst = np.empty((prim.n_basis, n)), np.empty(n)
+        self._G, self._r = np.empty((2, 4)), np.empty(4)
+        self._v0, self._W, self._Y = np.empty(2 * n), np.empty((S, 2 * n)), np.empty((S, 2 * n))
+        self._keep = (c1, c2, h, np.empty(self.kernel.work_size(prim.n_basis, n)))
+        self._forcing = self.kernel.leaf_forcing(prim.kind, self._S, 0, c1, c2, h, None, 0,
+                                                 self._MT, self._cst, self._G, self._W,
+                                                 self._keep[-1])
+        self._recurrence = self.kernel.recurrence(self._r, self._v0, self._W, self._Y, S)
 
     def rollout(self, P: np.ndarray) -> np.ndarray:
         """Positions of every variant, shape (V, n_steps + 1, n).
@@ -261,18 +258,18 @@ class OpenLoopBatch:
             p = P[:, j]
             a, k, R, b = p[0], p[1], p[2:2 + n * n].reshape(n, n, order="F"), p[2 + n * n:]
             aR = a * R
-            MC = np.column_stack([aR @ prim.weights.T, aR @ (az_bz * prim.goal) + az_bz * b])
+            np.matmul(prim.weights, aR.T, out=self._MT)  # (a R W^T)^T
+            self._cst[:] = aR @ (az_bz * prim.goal) + az_bz * b
             self._ph0[:] = prim.phase_start(0.0, k)
             self._k[0] = k
             self.raw_stages.run()
-            st = openloop.stage_major(self._S, S).T
-            openloop.features_at(prim, st, out=self._phi[:-1], work=self._work)
-            np.matmul(self._phi.T, MC.T, out=self._UT)
-            Rm, G = openloop.linear_step(prim.alpha_z, prim.beta_z, prim.tau * k, self.dt)
-            openloop.combine_stages(G, self._UT, self._WT, self._W)
+            Rm, self._G[:] = openloop.linear_step(prim.alpha_z, prim.beta_z, prim.tau * k,
+                                                  self.dt)
             self._r[:] = Rm.ravel()
+            self._W.fill(0.0)
+            self._forcing()
             y0 = aR @ prim.y0 + b
             self._v0[:n], self._v0[n:] = y0, prim.tau * aR @ prim.yd0
-            self.raw_lin.run()
+            self._recurrence()
             out[j, 0], out[j, 1:] = y0, self._Y[:, :n]
         return out

@@ -91,43 +91,86 @@ def library_key(fn: ca.Function, flags: tuple[str, ...]) -> str:
     return hashlib.sha256("|".join(parts).encode()).hexdigest()[:32]
 
 
+def _no_compiler_warning(stacklevel: int) -> None:
+    global _warned_no_compiler
+    if not _warned_no_compiler:
+        warnings.warn("cdmp: no C compiler found (gcc/cc/$CC); rolling out on CasADi's "
+                      "virtual machine (slower)", RuntimeWarning, stacklevel=stacklevel + 1)
+        _warned_no_compiler = True
+
+
 def library_path(fn: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path | None:
     """Path of the cached shared library of `fn`, generated and compiled if missing.
 
     Returns None (after one warning per process) when no C compiler exists.
     """
-    global _warned_no_compiler
-    cc = compiler()
-    if cc is None:
-        if not _warned_no_compiler:
-            warnings.warn("cdmp: no C compiler found (gcc/cc/$CC); rolling out on CasADi's "
-                          "virtual machine (slower)", RuntimeWarning, stacklevel=3)
-            _warned_no_compiler = True
+    if compiler() is None:
+        _no_compiler_warning(stacklevel=3)
         return None
     name = fn.name()
     out = cache_dir() / f"{name}_{library_key(fn, flags)}.so"
     if out.exists():
         return out
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
-        src = Path(tmp) / f"{name}.c"
+
+    def source(tmp: Path) -> Path:
+        src = tmp / f"{name}.c"
         cg = ca.CodeGenerator(src.name, {"with_header": False})
         cg.add(fn)
-        cg.generate(str(Path(tmp)) + os.sep)
+        cg.generate(str(tmp) + os.sep)
         src.write_text(patch_source(src.read_text()))
+        return src
+
+    try:
+        _build(source, out, flags)
+    except RuntimeError as err:
+        if tuple(flags) == PORTABLE_FLAGS:
+            raise
+        # e.g. a compiler without -fno-semantic-interposition: slower code, not none
+        warnings.warn(f"cdmp: {compiler()} rejected {' '.join(flags)}; compiling with "
+                      f"{' '.join(PORTABLE_FLAGS)} ({str(err)[:200]})",
+                      RuntimeWarning, stacklevel=3)
+        return library_path(fn, PORTABLE_FLAGS)
+    return out
+
+
+def source_library_path(name: str, text: str, flags: tuple[str, ...],
+                        identity: str = "") -> Path | None:
+    """Path of the cached shared library of the C source `text`, compiled if missing.
+
+    None when no compiler exists; RuntimeError (with the compiler's message) when the
+    compiler rejects the source or the flags. Keyed like `library_key` (the source, the
+    flags, the platform), and by the compiler's path and `identity`: whatever else the
+    build depends on (the CPU, for ``-march=native``).
+    """
+    cc = compiler()
+    if cc is None:
+        return None
+    parts = (hashlib.sha256(text.encode()).hexdigest(), " ".join(flags), sys.platform, cc,
+             identity)
+    key = hashlib.sha256("|".join(parts).encode()).hexdigest()[:32]
+    out = cache_dir() / f"{name}_{key}.so"
+    if not out.exists():
+        def source(tmp: Path) -> Path:
+            src = tmp / f"{name}.c"
+            src.write_text(text)
+            return src
+
+        _build(source, out, flags)
+    return out
+
+
+def _build(source, out: Path, flags: tuple[str, ...]) -> None:
+    """Compile the C file that `source(tmp_dir)` writes into the shared library `out`,
+    atomically: a concurrent run never loads a half-written .so."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
+        src = source(Path(tmp))
         lib = Path(tmp) / out.name
-        cmd = [cc, *flags, "-shared", "-fPIC", "-o", str(lib), str(src), "-lm"]
+        cmd = [compiler(), *flags, "-shared", "-fPIC", "-o", str(lib), str(src), "-lm"]
         res = subprocess.run(cmd, capture_output=True, text=True)
-        if res.returncode != 0 and tuple(flags) != PORTABLE_FLAGS:
-            # e.g. a compiler without -fno-semantic-interposition: slower code, not none
-            warnings.warn(f"cdmp: {cc} rejected {' '.join(flags)}; compiling with "
-                          f"{' '.join(PORTABLE_FLAGS)} ({res.stderr.strip()[:200]})",
-                          RuntimeWarning, stacklevel=3)
-            return library_path(fn, PORTABLE_FLAGS)
         if res.returncode != 0:
             raise RuntimeError(f"cdmp: C compilation failed: {res.stderr.strip()[:500]}")
-        os.replace(lib, out)  # atomic: a concurrent run never loads a half-written .so
-    return out
+        os.replace(lib, out)
 
 
 def compile_function(fn: ca.Function, *,

@@ -184,8 +184,9 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
 
 
 # --- open loop: the forcing precomputed -----------------------------------------------------
-# Entries keep their block buffers (up to ~8 MB each: preallocated, they save the page
-# faults of fresh arrays on every call), so fewer of them than of compiled functions.
+# Entries keep their block buffers (the stage phases and the combined inputs of up to 2048
+# steps: preallocated, they save the page faults of fresh arrays on every call), so fewer
+# of them than of compiled functions.
 OPEN_MEMO_SIZE = 8
 _open_memo: OrderedDict = OrderedDict()
 

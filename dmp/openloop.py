@@ -1,28 +1,24 @@
 """Open-loop RK4 rollouts: the forcing of every leaf precomputed, the linear part in closed form.
 
 No canonical system depends on (y, z), so RK4 of the phases alone visits exactly the stage
-phases of RK4 on the whole composed system (`dmp.compose.build`). A rollout then takes four
-passes instead of evaluating the full right-hand side 4 times per step:
+phases of RK4 on the whole composed system (`dmp.compose.build`). The RK4 step of the
+linear transformation system is ``v+ = R v + sum_j g_j u_j`` per dimension (2 x 2 R, stage
+gains g_j in R^2, the stage inputs u_j). A rollout is three compiled passes instead of
+evaluating the full right-hand side 4 times per step:
 
 1. the phases of every leaf at the 4 stages of every step, and each leaf's input
    coefficient (its product of parallel weights and sequence activations, a function of t
-   only) at the stage times: one compiled function, no exponentials;
-2. every leaf's basis features at its stage phases, vectorised in numpy (SIMD `exp`);
-3. the RK4 step of the linear transformation system is ``v+ = R v + sum_j g_j u_j`` per
-   dimension (2 x 2 R, stage gains g_j in R^2, the stage inputs u_j): the four stage
-   inputs enter only through two combinations, so the features are combined over the
-   stages first and multiplied by the modulated weights ``a R W^T`` once, in ONE matrix
-   product for all leaves (BLAS);
-4. the recurrence ``v+ = R v + w`` over the steps (compiled).
+   only) at the stage times: one CasADi function, no exponentials;
+2. per leaf, the forcing kernel (`dmp/forcing_kernel.c`): the basis features at the stage
+   phases, their product with the leaf's modulated weights ``a R W^T`` and constants, and
+   the combination over the stages by the gains g_j, summed over the leaves;
+3. the recurrence ``v+ = R v + w`` over the steps (the same kernel library).
 
 The same RK4 as the closed-loop rollout, in exact arithmetic; in floats the operations are
 ordered differently: positions agree to about 1e-14 of their extent (tests/test_openloop.py).
 The scaled velocities z lose digits in proportion to a large offset (z is small next to
 ``alpha_z beta_z y``, which cancels against the input): 4e-14 of their extent at an offset
 of 9, 2e-11 at 5000.
-Exponents below -700 are clipped to -700 before `exp`: those terms are below 1e-304 of the
-largest one (which is 1 after the max shift) and vanish in the normalised sum either way,
-and numpy's vector `exp` would take its slow path on underflow.
 """
 
 from __future__ import annotations
@@ -33,11 +29,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from dmp import basis, codegen
+from dmp import basis, codegen, forcing_kernel
 from dmp.combine import Modulated, Parallel, Sequence, window
 
 BLOCK = 2048  # steps per pass at most: bounds memory for long rollouts
-CLIP = -700.0
 
 
 @dataclass
@@ -120,21 +115,6 @@ def stage_function(terms: list[LeafTerm], t: ca.SX, dt: float, n_steps: int) -> 
                        ["phase0", "times"], ["stages", "coefs", "phases"])
 
 
-def stage_major(S: np.ndarray, n_steps: int) -> np.ndarray:
-    """Rows ``4 k + j`` (step k, stage j) reordered to ``j n_steps + k``: each stage's rows
-    contiguous, as `combine_stages` reads them."""
-    return S.reshape(n_steps, 4, -1).transpose(1, 0, 2).reshape(4 * n_steps, -1)
-
-
-def combine_stages(G: np.ndarray, UT: np.ndarray, WT: np.ndarray, W: np.ndarray) -> None:
-    """``W[k] = (sum_j G[0, j] u_jk, sum_j G[1, j] u_jk)``: the recurrence's input (S, 2n)
-    from the stage inputs UT (4S, n), stage-major; WT (2, S n) is work space."""
-    S, n = W.shape[0], UT.shape[1]
-    np.matmul(G, UT.reshape(4, S * n), out=WT)
-    W[:, :n] = WT[0].reshape(S, n)
-    W[:, n:] = WT[1].reshape(S, n)
-
-
 def linear_step(alpha_z: float, beta_z: float, tau: float, dt: float):
     """RK4 step of one dimension of ``tau dy = z, tau dz = -alpha_z beta_z y - alpha_z z + u``
     as ``v+ = R v + sum_j G[:, j] u_j``: R (2, 2) and the stage gains G (2, 4)."""
@@ -155,21 +135,6 @@ def linear_step(alpha_z: float, beta_z: float, tau: float, dt: float):
     return R, G
 
 
-def recurrence_function(n: int, n_steps: int) -> ca.Function:
-    """``(v0 (2n,), r (4,), W (2n, S)) -> (y, z) after every step (2n, S)``: ``y+ = r0 y +
-    r1 z + W_y``, ``z+ = r2 y + r3 z + W_z`` per dimension, r the 2 x 2 step matrix R
-    row by row (`linear_step`)."""
-    v, r, w = ca.SX.sym("v", 2 * n), ca.SX.sym("r", 4), ca.SX.sym("w", 2 * n)
-    y, z = v[:n], v[n:]
-    nxt = ca.vertcat(r[0] * y + r[1] * z + w[:n], r[2] * y + r[3] * z + w[n:])
-    step = ca.Function("lin_step", [v, r, w], [nxt, r, nxt])
-    # r rides along as a second accumulator: constant, not repeated per step
-    acc = step.mapaccum("lin_acc", n_steps, [0, 1], [0, 1])
-    v0, r0, W = ca.MX.sym("v0", 2 * n), ca.MX.sym("r", 4), ca.MX.sym("W", 2 * n, n_steps)
-    _, _, Y = acc(v0, r0, W)
-    return ca.Function("cdmp_openloop_linear", [v0, r0, W], [Y], ["v0", "r", "W"], ["yz"])
-
-
 @functools.lru_cache(maxsize=64)
 def _centres(kind: str, n_basis: int, alpha_s: float):
     c, h = (basis.gaussian_centres(n_basis, alpha_s) if kind == "discrete"
@@ -178,40 +143,14 @@ def _centres(kind: str, n_basis: int, alpha_s: float):
     return c, h
 
 
-def features_at(prim, stages: np.ndarray, out: np.ndarray | None = None,
-                work: np.ndarray | None = None) -> np.ndarray:
-    """Basis features of `prim` at its stage phases, shape (N, n_points).
+def cos_sin(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of the rhythmic centres, the very constants of the graph (`dmp.basis`)."""
+    return basis.correctly_rounded("cos", c), basis.correctly_rounded("sin", c)
 
-    `stages` has shape (n_phase, n_points). The same real functions as
-    `dmp.basis.gaussian_features` (max-shifted) and `dmp.basis.von_mises_features`.
-    `out` (and, for a rhythmic primitive, `work`), of shape (N, n_points), are filled
-    instead of allocating: fresh large arrays cost page faults on every call.
-    """
-    c, h = _centres(prim.kind, prim.n_basis, prim.alpha_s)
-    shape = (prim.n_basis, stages.shape[1])
-    a = np.empty(shape) if out is None else out
-    if prim.kind == "discrete":
-        s = stages[0]
-        np.subtract(s, c[:, None], out=a)
-        np.multiply(a, a, out=a)
-        np.multiply(a, -h[:, None], out=a)
-        np.subtract(a, a.max(axis=0), out=a)
-        np.maximum(a, CLIP, out=a)
-        np.exp(a, out=a)
-        np.multiply(a, s / a.sum(axis=0), out=a)
-        return a
-    x1, x2 = stages[0], stages[1]
-    r = np.sqrt(x1 * x1 + x2 * x2)
-    b = np.empty(shape) if work is None else work
-    np.multiply(np.cos(c)[:, None], x1 / r, out=a)
-    np.multiply(np.sin(c)[:, None], x2 / r, out=b)
-    np.add(a, b, out=a)
-    np.subtract(a, 1.0, out=a)
-    np.multiply(a, h[:, None], out=a)
-    np.maximum(a, CLIP, out=a)
-    np.exp(a, out=a)
-    np.divide(a, a.sum(axis=0), out=a)
-    return a
+
+def centres(prim) -> tuple[np.ndarray, np.ndarray]:
+    """The basis centres and widths of `prim`, shape (N,) each (read-only, shared)."""
+    return _centres(prim.kind, prim.n_basis, prim.alpha_s)
 
 
 class OpenLoopRollout:
@@ -226,7 +165,7 @@ class OpenLoopRollout:
         Also keep the phases, for `states()` (every state, in the layout of
         `dmp.compose.build`).
 
-    Raises RuntimeError without a C compiler (the passes 1 and 4 are compiled). One
+    Raises RuntimeError without a C compiler (every pass is compiled). One
     instance owns its buffers: do not run it from two threads at once (`dmp.rollout`
     locks its memoised instances).
     """
@@ -254,14 +193,11 @@ class OpenLoopRollout:
                                    for tm in self.terms]).astype(float)
         self.yz0 = np.concatenate([y0, z0]).astype(float)
         self.R, self.G = linear_step(alpha_z, beta_z, tau, self.dt)
-        rows = sum(tm.leaf.primitive.n_basis for tm in self.terms) + len(self.terms)
-        # the features of one block take rows x 4 block doubles: keep them near 8 MB
-        self.block = min(self.n_steps, BLOCK, max(64, 2**18 // rows))
+        self.block = min(self.n_steps, BLOCK)
         stages = stage_function(self.terms, t, self.dt, self.block)
-        linear = recurrence_function(self.n, self.block)
-        self.raw_stages, self.raw_linear = codegen.raw_function(stages), \
-            codegen.raw_function(linear)
-        if self.raw_stages is None or self.raw_linear is None:
+        self.raw_stages = codegen.raw_function(stages)
+        self.kernel = forcing_kernel.load()
+        if self.raw_stages is None or self.kernel is None:
             raise RuntimeError("cdmp: the open-loop rollout needs a C compiler")
         P, L, B = self.ph0.size, len(self.terms), self.block
         self._ph_in, self._times = np.empty(P), np.empty(B)
@@ -270,16 +206,23 @@ class OpenLoopRollout:
         self._v_in, self._W = np.empty(2 * self.n), np.empty((B, 2 * self.n))
         self._Y = np.empty((B, 2 * self.n))
         self._r = np.ascontiguousarray(self.R.ravel())
-        self.raw_linear.bind([self._v_in, self._r, self._W], [self._Y])
-        self._offsets = np.cumsum([0] + [tm.leaf.primitive.n_phase for tm in self.terms])
-        self._rows = np.cumsum([0] + [tm.leaf.primitive.n_basis for tm in self.terms])
-        self._phi = np.empty((int(self._rows[-1]) + L, 4 * B))
-        self.MC = np.ascontiguousarray(np.hstack([self.M, self.C]))  # weights, then constants
-        self._work = [np.empty((tm.leaf.primitive.n_basis, 4 * B))
-                      if tm.leaf.primitive.kind == "rhythmic" else None for tm in self.terms]
-        self._UT, self._WT = np.empty((4 * B, self.n)), np.empty((2, B * self.n))
-        # a leaf whose coefficient is the constant 1 (no weight, no window) needs no scaling
-        self._unit = [bool(ca.is_equal(tm.coef, ca.SX(1.0))) for tm in self.terms]
+        self._G = np.ascontiguousarray(self.G)
+        offsets = np.cumsum([0] + [tm.leaf.primitive.n_phase for tm in self.terms])
+        self._leaf_calls, self._keep = [], []
+        for i, tm in enumerate(self.terms):
+            p = tm.leaf.primitive
+            c, h = centres(p)
+            c1, c2 = (c, None) if p.kind == "discrete" else cos_sin(c)
+            MT = np.ascontiguousarray(Ms[i].T)
+            cst = np.ascontiguousarray(cs[i], dtype=float)
+            work = np.empty(self.kernel.work_size(p.n_basis, self.n))
+            # a leaf whose coefficient is the constant 1 (no weight, no window) needs none
+            unit = bool(ca.is_equal(tm.coef, ca.SX(1.0)))
+            self._keep.append((c1, c2, h, MT, cst, work))
+            self._leaf_calls.append(self.kernel.leaf_forcing(
+                p.kind, self._S, int(offsets[i]), c1, c2, h, None if unit else self._C, i,
+                MT, cst, self._G, self._W, work))
+        self._recurrence = self.kernel.recurrence(self._r, self._v_in, self._W, self._Y, B)
         self.Y = self.phases = None
 
     def run(self) -> None:
@@ -292,35 +235,15 @@ class OpenLoopRollout:
             self._ph_in[:] = ph
             self._times[:] = (k0 + np.arange(B)) * self.dt
             self.raw_stages.run()
-            self._combine()
+            self._W.fill(0.0)
+            for call in self._leaf_calls:
+                call()
             self._v_in[:] = v
-            self.raw_linear.run()
+            self._recurrence()
             self.Y[k0:k0 + m] = self._Y[:m]
             if self.full:
                 self.phases[k0:k0 + m] = self._P[:m]
             ph, v = self._P[m - 1].copy(), self._Y[m - 1].copy()
-
-    def _combine(self) -> None:
-        """W (B, 2n): the two stage combinations of the summed input, all leaves at once.
-
-        Stage-major columns (``j B + k``: stage j of step k): the features of all leaves,
-        each scaled by its coefficient where that is not constantly 1, and the
-        coefficients themselves (for the constant parts) go through ONE product with the
-        stacked modulated weights and constants; the stage gains combine the result.
-        """
-        B, L = self.block, len(self.terms)
-        S = stage_major(self._S, B)
-        K = self._C.reshape(B, 4, L).transpose(2, 1, 0).reshape(L, 4 * B)
-        o, rows = self._offsets, self._rows
-        for i, tm in enumerate(self.terms):
-            phi = features_at(tm.leaf.primitive, S[:, o[i]:o[i + 1]].T,
-                              out=self._phi[rows[i]:rows[i + 1]], work=self._work[i])
-            if not self._unit[i]:
-                phi *= K[i]
-        self._phi[rows[-1]:] = K
-        # the input at every stage, as (4B, n) = (stage, step, dim): contiguous per stage
-        np.matmul(self._phi.T, self.MC.T, out=self._UT)
-        combine_stages(self.G, self._UT, self._WT, self._W)
 
     def release(self) -> None:
         """Drop the last results (a memoised instance should not hold a long rollout)."""

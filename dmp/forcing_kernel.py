@@ -1,0 +1,154 @@
+"""ctypes binding of `dmp/forcing_kernel.c`: the open loop's forcing and recurrence in C.
+
+`load()` compiles the source once per machine into the cdmp cache (`dmp.codegen`) and
+returns a `ForcingKernel`, or None without a C compiler. It builds with ``-march=native``
+(the kernel's vector width follows the target: 2x faster than the baseline build at
+(50, 60), docs/performance.md) and keys the library by the CPU's identity as well, so a
+cache directory shared by different machines never hands one a library built for another;
+a compiler that rejects ``-march=native`` gets a baseline build.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import platform
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from dmp import codegen
+
+SOURCE = Path(__file__).with_name("forcing_kernel.c")
+Q = 16  # stage points per chunk, as in the C source
+_d = ctypes.POINTER(ctypes.c_double)
+_long = ctypes.c_long
+
+
+def _ptr(a: np.ndarray | None):
+    return None if a is None else a.ctypes.data_as(_d)
+
+
+def _check(a: np.ndarray, size: int, name: str) -> None:
+    # the C code trusts every size: check them here, where a wrong one is a Python error
+    if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous):
+        raise TypeError(f"{name}: expected a C-contiguous float64 array")
+    if a.size < size:
+        raise ValueError(f"{name}: expected at least {size} doubles, got {a.size}")
+
+
+class ForcingKernel:
+    """The compiled entry points (see the comments in forcing_kernel.c)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.lib = lib = ctypes.CDLL(str(path))
+        lib.cdmp_exp.argtypes = [_long, _d, _d]
+        lib.cdmp_exp.restype = None
+        lib.cdmp_leaf_forcing.argtypes = [ctypes.c_int, _long, _long, _d, _long, _d, _d, _d,
+                                          _d, _long, _d, _d, _long, _d, _d, _d]
+        lib.cdmp_leaf_forcing.restype = None
+        lib.cdmp_recurrence.argtypes = [_long, _long, _d, _d, _d, _d]
+        lib.cdmp_recurrence.restype = None
+
+    def exp(self, x: np.ndarray) -> np.ndarray:
+        """The kernel's exp, elementwise (for x in [-708, 709])."""
+        x = np.ascontiguousarray(x, dtype=float)
+        out = np.empty_like(x)
+        self.lib.cdmp_exp(x.size, _ptr(x), _ptr(out))
+        return out
+
+    @staticmethod
+    def work_size(n_basis: int, n: int) -> int:
+        return (n_basis + n) * Q
+
+    def leaf_forcing(self, kind: str, phase: np.ndarray, column: int, c1: np.ndarray,
+                     c2: np.ndarray | None, h: np.ndarray, coef: np.ndarray | None,
+                     coef_column: int, MT: np.ndarray, cst: np.ndarray, G: np.ndarray,
+                     W: np.ndarray, work: np.ndarray):
+        """A call (no arguments) that adds one leaf's stage inputs, combined by the stage
+        gains G (2, 4), into W; the sizes are checked once, here. The caller keeps every
+        array alive and in place while it uses the call.
+
+        phase (n_points, P): all leaves' phases at the stage points, step-major; this
+        leaf's start at `column`. coef (n_points, L) or None (the coefficient is 1), this
+        leaf's at `coef_column`. MT (N, n), cst (n,), W (n_points / 4, 2 n), work
+        (`work_size`).
+        """
+        n_points, stride = phase.shape
+        nb, n = MT.shape
+        width = 1 if kind == "discrete" else 2
+        if n_points % 4 or not 0 <= column <= stride - width:
+            raise ValueError("phase: expected 4 stage points per step and the leaf's columns")
+        _check(phase, n_points * stride, "phase")
+        for name, a in (("c1", c1), ("h", h)) + ((("c2", c2),) if width == 2 else ()):
+            _check(a, nb, name)
+        _check(MT, nb * n, "MT")
+        _check(cst, n, "cst")
+        _check(G, 8, "G")
+        _check(W, n_points // 4 * 2 * n, "W")
+        _check(work, self.work_size(nb, n), "work")
+        coef_ptr, coef_stride = None, 0
+        if coef is not None:
+            if coef.shape[0] != n_points or not 0 <= coef_column < coef.shape[1]:
+                raise ValueError("coef: expected one row per stage point")
+            _check(coef, coef.size, "coef")
+            coef_stride = coef.shape[1]
+            coef_ptr = ctypes.cast(coef.ctypes.data + 8 * coef_column, _d)
+        ph_ptr = ctypes.cast(phase.ctypes.data + 8 * column, _d)
+        return functools.partial(
+            self.lib.cdmp_leaf_forcing, 0 if kind == "discrete" else 1, n_points, stride,
+            ph_ptr, nb, _ptr(c1), _ptr(c2 if width == 2 else c1), _ptr(h), coef_ptr,
+            coef_stride, _ptr(MT), _ptr(cst), n, _ptr(G), _ptr(W), _ptr(work))
+
+    def recurrence(self, r: np.ndarray, v0: np.ndarray, W: np.ndarray, Y: np.ndarray,
+                   n_steps: int):
+        """A call (no arguments) that writes Y[k] = (y, z) after step k of
+        ``v+ = R v + W[k]``; r = R row by row (4,). Kept alive as for `leaf_forcing`."""
+        n = v0.size // 2
+        _check(r, 4, "r")
+        _check(v0, 2 * n, "v0")
+        _check(W, n_steps * 2 * n, "W")
+        _check(Y, n_steps * 2 * n, "Y")
+        return functools.partial(self.lib.cdmp_recurrence, n_steps, n, _ptr(r), _ptr(v0),
+                                 _ptr(W), _ptr(Y))
+
+
+FLAG_SETS = (("-O3", "-march=native"), ("-O3",))  # best first
+
+
+def cpu_identity() -> str:
+    """What ``-march=native`` depends on: the CPU's model and feature flags."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        text = ""
+    keep = [line for line in text.splitlines()
+            if line.split(":")[0].strip() in ("model name", "flags", "Features", "CPU part")]
+    ident = "\n".join(dict.fromkeys(keep))  # one line per kind (cores repeat them)
+    ident = ident or f"{platform.machine()}|{platform.processor()}|{platform.platform()}"
+    return hashlib.sha256(ident.encode()).hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=4)
+def _load(cache: str, cc: str | None) -> ForcingKernel | None:
+    if cc is None:
+        return None
+    text = SOURCE.read_text()
+    errors = []
+    for flags in FLAG_SETS:
+        ident = cpu_identity() if "-march=native" in flags else ""
+        try:
+            return ForcingKernel(codegen.source_library_path("cdmp_forcing", text, flags, ident))
+        except (RuntimeError, OSError) as err:  # e.g. a compiler without -march=native
+            errors.append(str(err))
+    warnings.warn(f"cdmp: the forcing kernel did not compile ({errors[-1][:300]}); "
+                  "rolling out through the closed-loop function", RuntimeWarning, stacklevel=3)
+    return None
+
+
+def load() -> ForcingKernel | None:
+    """The compiled kernel, or None when there is no compiler or it rejects the source."""
+    return _load(str(codegen.cache_dir()), codegen.compiler())
