@@ -144,14 +144,20 @@ class Primitive:
 
     # --- files ------------------------------------------------------------------------------
     def to_dict(self) -> dict:
+        d = self._scalars()
+        demo_hash = d.pop("demo_hash")  # the files' field order, kept
+        return {**d, "y0": self.y0.tolist(), "yd0": self.yd0.tolist(),
+                "goal": self.goal.tolist(), "weights": self.weights.tolist(),
+                "demo_hash": demo_hash, "name": self.name}
+
+    def _scalars(self) -> dict:
+        """Every field of `to_dict` but the arrays and the name."""
         return {
             "format": FORMAT, "version": FORMAT_VERSION, "kind": self.kind,
             "params": {"alpha_z": self.alpha_z, "beta_z": self.beta_z,
                        "alpha_s": self.alpha_s, "gamma": self.gamma,
                        "n_basis": self.n_basis},
-            "tau": self.tau, "y0": self.y0.tolist(), "yd0": self.yd0.tolist(),
-            "goal": self.goal.tolist(), "weights": self.weights.tolist(),
-            "demo_hash": self.demo_hash, "name": self.name,
+            "tau": self.tau, "demo_hash": self.demo_hash,
         }
 
     def content_hash(self) -> str:
@@ -161,9 +167,7 @@ class Primitive:
         their JSON text: the hash keys every `dmp.rollout` call's memo), the rest as
         canonical JSON.
         """
-        d = self.to_dict()
-        for k in ("name", "y0", "yd0", "goal", "weights"):
-            d.pop(k)
+        d = self._scalars()
         d["shape"] = list(self.weights.shape)
         h = hashlib.sha256(json.dumps(d, sort_keys=True).encode())
         for a in (self.y0, self.yd0, self.goal, self.weights):
