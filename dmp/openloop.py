@@ -32,7 +32,7 @@ import numpy as np
 from dmp import basis, codegen, forcing_kernel
 from dmp.combine import Modulated, Parallel, Sequence, window
 
-BLOCK = 2048  # steps per pass at most: bounds memory for long rollouts
+BLOCK = 512  # steps per pass at most: the stage function's size (its build time) and memory
 
 
 @dataclass
