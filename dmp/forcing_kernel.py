@@ -4,8 +4,9 @@
 returns a `ForcingKernel`, or None without a C compiler. It builds with ``-march=native``
 (the kernel's vector width follows the target: 2x faster than the baseline build at
 (50, 60), docs/performance.md) and keys the library by the CPU's identity as well, so a
-cache directory shared by different machines never hands one a library built for another;
-a compiler that rejects ``-march=native`` gets a baseline build.
+cache directory shared by different machines never hands one a library built for another.
+Where /proc/cpuinfo does not tell that identity, or the compiler rejects
+``-march=native``, it gets a baseline build.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ from __future__ import annotations
 import ctypes
 import functools
 import hashlib
-import platform
 import warnings
 from pathlib import Path
 
@@ -52,6 +52,8 @@ class ForcingKernel:
         lib.cdmp_leaf_forcing.restype = None
         lib.cdmp_recurrence.argtypes = [_long, _long, _d, _d, _d, _d]
         lib.cdmp_recurrence.restype = None
+        lib.cdmp_kernel_lanes.restype = ctypes.c_int
+        self.lanes = int(lib.cdmp_kernel_lanes())  # doubles per vector in this build
 
     def exp(self, x: np.ndarray) -> np.ndarray:
         """The kernel's exp, elementwise (for x in [-708, 709])."""
@@ -119,16 +121,19 @@ class ForcingKernel:
 FLAG_SETS = (("-O3", "-march=native"), ("-O3",))  # best first
 
 
-def cpu_identity() -> str:
-    """What ``-march=native`` depends on: the CPU's model and feature flags."""
+def cpu_identity() -> str | None:
+    """What ``-march=native`` depends on: the CPU's model and feature flags, hashed; None
+    where /proc/cpuinfo does not list them (then only the baseline build is used)."""
     try:
         text = Path("/proc/cpuinfo").read_text()
     except OSError:
-        text = ""
-    keep = [line for line in text.splitlines()
-            if line.split(":")[0].strip() in ("model name", "flags", "Features", "CPU part")]
+        return None
+    fields = ("model name", "flags", "Features", "CPU implementer", "CPU architecture",
+              "CPU variant", "CPU part")
+    keep = [line for line in text.splitlines() if line.split(":")[0].strip() in fields]
+    if not any(line.split(":")[0].strip() in ("flags", "Features") for line in keep):
+        return None
     ident = "\n".join(dict.fromkeys(keep))  # one line per kind (cores repeat them)
-    ident = ident or f"{platform.machine()}|{platform.processor()}|{platform.platform()}"
     return hashlib.sha256(ident.encode()).hexdigest()[:16]
 
 
@@ -138,8 +143,13 @@ def _load(cache: str, cc: str | None) -> ForcingKernel | None:
         return None
     text = SOURCE.read_text()
     errors = []
+    cpu = cpu_identity()
     for flags in FLAG_SETS:
-        ident = cpu_identity() if "-march=native" in flags else ""
+        ident = ""
+        if "-march=native" in flags:
+            if cpu is None:
+                continue  # nothing to key a native build by: it could reach another CPU
+            ident = cpu
         try:
             return ForcingKernel(codegen.source_library_path("cdmp_forcing", text, flags, ident))
         except (RuntimeError, OSError) as err:  # e.g. a compiler without -march=native

@@ -120,6 +120,20 @@ def test_baseline_build_agrees_with_the_native_one(kernel):
         assert np.abs(a - b).max() <= 1e-13 * np.abs(a).max()
 
 
+def test_without_a_cpu_identity_only_the_baseline_is_built(monkeypatch, tmp_path):
+    monkeypatch.setenv("CDMP_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(forcing_kernel, "cpu_identity", lambda: None)
+    forcing_kernel._load.cache_clear()
+    try:
+        k = forcing_kernel.load()
+        base = codegen.source_library_path("cdmp_forcing", forcing_kernel.SOURCE.read_text(),
+                                           forcing_kernel.FLAG_SETS[-1])
+        assert k.path == base
+        assert [p.name for p in (tmp_path / "compiled").glob("cdmp_forcing_*.so")] == [base.name]
+    finally:
+        forcing_kernel._load.cache_clear()
+
+
 def test_sizes_are_checked_before_the_c_code_runs(kernel):
     phase, c, h, _, MT, cst, G = case("discrete", 8, 10, 2, seed=1)
     W, work = np.zeros((8, 4)), np.empty(kernel.work_size(10, 2))
