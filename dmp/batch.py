@@ -237,9 +237,11 @@ class OpenLoopBatch:
         self._G, self._r = np.empty((2, 4)), np.empty(4)
         self._v0, self._W, self._Y = np.empty(2 * n), np.empty((S, 2 * n)), np.empty((S, 2 * n))
         self._keep = (c1, c2, h, np.empty(self.kernel.work_size(prim.n_basis, n)))
+        # the band from the weights: a R modulation leaves its row-norm ratio unchanged
         self._forcing = self.kernel.leaf_forcing(prim.kind, self._S, 0, c1, c2, h, None, 0,
                                                  self._MT, self._cst, self._G, self._W,
-                                                 self._keep[-1])
+                                                 self._keep[-1],
+                                                 band=forcing_kernel.band_for(prim.weights))
         self._recurrence = self.kernel.recurrence(self._r, self._v0, self._W, self._Y, S)
 
     def rollout(self, P: np.ndarray) -> np.ndarray:

@@ -53,6 +53,10 @@ _PATCHES = (
 )
 
 
+class CompileError(RuntimeError):
+    """The C compiler rejected a source or its flags (its message is in the text)."""
+
+
 def cache_dir() -> Path:
     """``$CDMP_CACHE_DIR``, else ``~/.cache/cdmp``."""
     root = os.environ.get("CDMP_CACHE_DIR") or os.path.join(Path.home(), ".cache", "cdmp")
@@ -122,7 +126,7 @@ def library_path(fn: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> Pat
 
     try:
         _build(source, out, flags)
-    except RuntimeError as err:
+    except CompileError as err:  # not CasADi's own errors: those are not the flags' fault
         if tuple(flags) == PORTABLE_FLAGS:
             raise
         # e.g. a compiler without -fno-semantic-interposition: slower code, not none
@@ -137,7 +141,7 @@ def source_library_path(name: str, text: str, flags: tuple[str, ...],
                         identity: str = "") -> Path | None:
     """Path of the cached shared library of the C source `text`, compiled if missing.
 
-    None when no compiler exists; RuntimeError (with the compiler's message) when the
+    None when no compiler exists; CompileError (with the compiler's message) when the
     compiler rejects the source or the flags. Keyed like `library_key` (the source, the
     flags, the platform), and by the compiler's path and `identity`: whatever else the
     build depends on (the CPU, for ``-march=native``).
@@ -169,7 +173,7 @@ def _build(source, out: Path, flags: tuple[str, ...]) -> None:
         cmd = [compiler(), *flags, "-shared", "-fPIC", "-o", str(lib), str(src), "-lm"]
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
-            raise RuntimeError(f"cdmp: C compilation failed: {res.stderr.strip()[:500]}")
+            raise CompileError(f"cdmp: C compilation failed: {res.stderr.strip()[:500]}")
         os.replace(lib, out)
 
 

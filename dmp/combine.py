@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from contraction.errors import InputError, PreconditionError
+from dmp import basis
 
 ORTHO_TOL = 1e-9
 SRC = "composition"
@@ -22,8 +23,10 @@ SRC = "composition"
 
 def rotation_2d(degrees: float) -> np.ndarray:
     """Planar rotation matrix for an angle in degrees, shape (2, 2)."""
+    # correctly rounded: the matrix enters the built graph, whose hash binds a certificate
     a = math.radians(degrees)
-    return np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    c, s = float(basis.correctly_rounded("cos", a)), float(basis.correctly_rounded("sin", a))
+    return np.array([[c, -s], [s, c]])
 
 
 def check_rotation(R, n: int, field: str = "rotation", source: str = SRC) -> np.ndarray:

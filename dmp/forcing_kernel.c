@@ -4,7 +4,8 @@
  * libm `exp` call per basis function and stage, and the weights as literals; numpy
  * takes ten passes over memory per feature array and, without AVX-512, a scalar `exp`.
  * Here the features of a chunk of Q stage points are evaluated together, the points in
- * the vector lanes (so no floating-point sum is reordered), with a polynomial `exp`,
+ * the vector lanes (so no floating-point sum is reordered, and no multiply-add is fused
+ * where the graph's rounding matters: NO_FMA_FN), with a polynomial `exp`,
  * and only the band of basis functions that matters is carried into the product with
  * the weights.
  *
@@ -13,10 +14,11 @@
  *             a_i = -h_i (s - c_i)^2
  *   rhythmic  phi_i = e_i / sum_j e_j,    e_i = exp(max(h_i (cos c_i u1 + sin c_i u2 - 1), CLIP)),
  *             (u1, u2) = (x1, x2) / |(x1, x2)|
- * A chunk's basis functions whose terms are all below BAND of their point's largest
- * (e^-50 < 2e-22) are left out of the sum and of the product: the sum is at least 1
- * there, so it does not change, and the product changes by less than 1e-21 of the
- * largest weight.
+ * A chunk's basis functions whose terms are all below e^band of their point's largest
+ * are left out of the sum and of the product. band = -50 - log(largest / median norm of
+ * a basis function's weight row) (`dmp.forcing_kernel.band_for`): the sum is at least 1,
+ * so the left-out terms (each below 2e-22) do not change it, and they change the product
+ * by less than 2e-22 N of the median row norm, however large the largest row is.
  *
  * The vector width follows the compiler's target (dmp/forcing_kernel.py builds with
  * -march=native where it can, keyed by the CPU): 8 lanes with AVX-512, 4 with AVX,
@@ -36,12 +38,23 @@
 #define Q 16         /* stage points per chunk */
 #define NV (Q / VW)  /* vectors per chunk */
 #define CLIP (-700.0)
-#define BAND (-50.0)
 
 typedef double vec __attribute__((vector_size(VW * sizeof(double))));
 typedef long long ivec __attribute__((vector_size(VW * sizeof(long long))));
+typedef unsigned long long uvec __attribute__((vector_size(VW * sizeof(long long))));
 
-int cdmp_kernel_version(void) { return 2; }
+/* Where the graph's rounding must be kept, no multiply-add is fused: a fused cos c u1 +
+ * sin c u2 moves cos d by an ulp, and (cos d - 1) h with h = 2.5 N turns that into h eps
+ * in every rhythmic feature (5e-14 at N = 500; CasADi's code and numpy do not fuse). */
+#if defined(__clang__)
+#define NO_FMA_FN __attribute__((noinline))
+#define NO_FMA_BODY _Pragma("clang fp contract(off)")
+#else
+#define NO_FMA_FN __attribute__((noinline, optimize("fp-contract=off")))
+#define NO_FMA_BODY
+#endif
+
+int cdmp_kernel_version(void) { return 3; }
 int cdmp_kernel_lanes(void) { return VW; }
 
 static inline vec vload(const double *p)
@@ -70,7 +83,9 @@ static inline vec vmax(vec a, vec b)
 
 /* exp(x) for x in [-708, 709], within 1 ulp of numpy's (tests/test_forcing_kernel.py):
  * x = k ln2 + r with |r| <= ln2/2, exp(r) by its Taylor polynomial of degree 13
- * (remainder below 6e-18 relative), 2^k written into the exponent bits. */
+ * (remainder below 6e-18 relative), 2^k written into the exponent bits. Above 709 (where
+ * 2^k leaves the exponent range; the true value is within a factor 2.2 of overflow) it is
+ * inf, so an overflow gives inf / inf = NaN as in the graph; the callers clip below. */
 static inline vec vexp(vec x)
 {
     const double shifter = 6755399441055744.0; /* 1.5 * 2^52: rounds to an integer */
@@ -93,7 +108,9 @@ static inline vec vexp(vec x)
     p = p * r + 0.5;
     p = p * r + 1.0;
     p = p * r + 1.0;
-    return p * (vec)((ki + 1023) << 52);
+    vec y = p * (vec)(((uvec)ki + 1023u) << 52);
+    ivec big = x > 709.0;
+    return (vec)(((ivec)((vec){0} + INFINITY) & big) | ((ivec)y & ~big));
 }
 
 void cdmp_exp(long n, const double *restrict x, double *restrict out)
@@ -110,12 +127,13 @@ void cdmp_exp(long n, const double *restrict x, double *restrict out)
 }
 
 /* Exponents E[i * Q + q] of one chunk, shifted by their largest (discrete) and clipped;
- * [*lo, *hi] the rows with a term at or above BAND of its point's largest. */
-static inline void exponents(int kind, long nb, const double *restrict c1,
-                             const double *restrict c2, const double *restrict h,
-                             const vec *s, const vec *u1, const vec *u2, double *restrict E,
-                             long *lo, long *hi)
+ * [*lo, *hi] the rows with a term at or above `band` of its point's largest. */
+NO_FMA_FN static void exponents(int kind, long nb, const double *restrict c1,
+                                const double *restrict c2, const double *restrict h,
+                                const vec *s, const vec *u1, const vec *u2, double band,
+                                double *restrict E, long *lo, long *hi)
 {
+    NO_FMA_BODY
     vec m[NV];
     for (int b = 0; b < NV; b++)
         m[b] = (vec){0} - INFINITY;
@@ -141,9 +159,9 @@ static inline void exponents(int kind, long nb, const double *restrict c1,
             if (kind == 0) {
                 a = vclip(a - m[b]);
                 vstore(E + i * Q + b * VW, a);
-                keep |= a >= BAND;
+                keep |= a >= band;
             } else {
-                keep |= a - m[b] >= BAND;
+                keep |= a - m[b] >= band;
             }
         }
         int any = 0;
@@ -161,6 +179,18 @@ static inline void exponents(int kind, long nb, const double *restrict c1,
     }
 }
 
+/* (x1, x2) / |(x1, x2)| as the graph writes it (`dmp.basis.unit_vector`) */
+NO_FMA_FN static void unit_vectors(const double *restrict x1, const double *restrict x2,
+                                   double *restrict u1, double *restrict u2)
+{
+    NO_FMA_BODY
+    for (int q = 0; q < Q; q++) {
+        double r = sqrt(x1[q] * x1[q] + x2[q] * x2[q]);
+        u1[q] = x1[q] / r;
+        u2[q] = x2[q] / r;
+    }
+}
+
 /* One leaf's input at every stage point, combined over the stages into W.
  *
  * kind        0 discrete, 1 rhythmic
@@ -171,6 +201,7 @@ static inline void exponents(int kind, long nb, const double *restrict c1,
  * MT (nb, n)  the modulated weights a R W^T, transposed (row i: basis i over the dimensions)
  * cst (n,)    the constant part a R alpha_z beta_z g + alpha_z beta_z offset
  * G (2, 4)    stage gains of the linear RK4 step (`dmp.openloop.linear_step`)
+ * band        log of the smallest term carried, relative to its point's largest (<= -50)
  * W (n_points / 4, 2 n)   accumulated: W[k] += (sum_j G[0, j] u_jk, sum_j G[1, j] u_jk)
  * work        (nb + n) * Q doubles
  */
@@ -178,7 +209,8 @@ void cdmp_leaf_forcing(int kind, long n_points, long stride, const double *restr
                        long nb, const double *restrict c1, const double *restrict c2,
                        const double *restrict h, const double *restrict coef, long coef_stride,
                        const double *restrict MT, const double *restrict cst, long n,
-                       const double *restrict G, double *restrict W, double *restrict work)
+                       const double *restrict G, double band, double *restrict W,
+                       double *restrict work)
 {
     double *restrict E = work;          /* E[i * Q + q]: exponents, then features */
     double *restrict U = work + nb * Q; /* U[q * n + d]: the chunk's inputs */
@@ -191,24 +223,21 @@ void cdmp_leaf_forcing(int kind, long n_points, long stride, const double *restr
             ss[q] = x1[q] = phase[pi * stride];
             x2[q] = kind == 0 ? 0.0 : phase[pi * stride + 1];
         }
+        double uu1[Q], uu2[Q];
+        if (kind == 1)
+            unit_vectors(x1, x2, uu1, uu2);
         vec s[NV], u1[NV], u2[NV], k[NV], z[NV], sc[NV];
         for (int b = 0; b < NV; b++) {
             s[b] = vload(ss + b * VW);
             k[b] = vload(kk + b * VW);
             if (kind == 1) {
-                vec a = vload(x1 + b * VW), c = vload(x2 + b * VW);
-                double rr[VW];
-                vstore(rr, a * a + c * c);
-                for (int l = 0; l < VW; l++)
-                    rr[l] = sqrt(rr[l]);
-                vec r = vload(rr);
-                u1[b] = a / r;
-                u2[b] = c / r;
+                u1[b] = vload(uu1 + b * VW);
+                u2[b] = vload(uu2 + b * VW);
             }
             z[b] = (vec){0};
         }
         long lo, hi;
-        exponents(kind, nb, c1, c2, h, s, u1, u2, E, &lo, &hi);
+        exponents(kind, nb, c1, c2, h, s, u1, u2, band, E, &lo, &hi);
         for (long i = lo; i <= hi; i++)
             for (int b = 0; b < NV; b++) {
                 vec e = vexp(vload(E + i * Q + b * VW));

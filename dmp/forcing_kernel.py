@@ -23,6 +23,8 @@ from dmp import codegen
 
 SOURCE = Path(__file__).with_name("forcing_kernel.c")
 Q = 16  # stage points per chunk, as in the C source
+BAND = -50.0  # log of the smallest term carried for weights of one size (forcing_kernel.c)
+KINDS = {"discrete": 0, "rhythmic": 1}
 _d = ctypes.POINTER(ctypes.c_double)
 _long = ctypes.c_long
 
@@ -31,12 +33,38 @@ def _ptr(a: np.ndarray | None):
     return None if a is None else a.ctypes.data_as(_d)
 
 
-def _check(a: np.ndarray, size: int, name: str) -> None:
+def _check(a: np.ndarray, size: int, name: str, out: bool = False) -> None:
     # the C code trusts every size: check them here, where a wrong one is a Python error
     if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous):
         raise TypeError(f"{name}: expected a C-contiguous float64 array")
     if a.size < size:
         raise ValueError(f"{name}: expected at least {size} doubles, got {a.size}")
+    if out and not a.flags.writeable:
+        raise ValueError(f"{name}: expected a writeable array (the kernel writes it)")
+
+
+def _separate(outputs: dict, inputs: dict) -> None:
+    # the C code declares every pointer restrict: an output may not overlap anything else
+    for i, (name, a) in enumerate(outputs.items()):
+        others = list(outputs.items())[i + 1:] + list(inputs.items())
+        for other, b in others:
+            if b is not None and np.may_share_memory(a, b):
+                raise ValueError(f"{name}: overlaps {other}")
+
+
+def band_for(weights: np.ndarray) -> float:
+    """The kernel's band for these weights (N, n): BAND, widened by the log of how far the
+    largest row norm stands out from the median one (invariant under a R modulation), so
+    the terms left out change the forcing by less than 2e-22 N of the median row."""
+    norms = np.sqrt(np.einsum("ij,ij->i", weights, weights)) if weights.size else np.zeros(0)
+    top, mid = (float(norms.max()), float(np.median(norms))) if norms.size else (0.0, 0.0)
+    if not np.isfinite(top):
+        return BAND  # non-finite weights: NaN/inf reach the forcing either way
+    if top == 0.0:
+        return BAND
+    if mid == 0.0:
+        return -701.0  # below the clip: every basis function is carried
+    return max(BAND - float(np.log(max(1.0, top / mid))), -701.0)
 
 
 class ForcingKernel:
@@ -48,7 +76,8 @@ class ForcingKernel:
         lib.cdmp_exp.argtypes = [_long, _d, _d]
         lib.cdmp_exp.restype = None
         lib.cdmp_leaf_forcing.argtypes = [ctypes.c_int, _long, _long, _d, _long, _d, _d, _d,
-                                          _d, _long, _d, _d, _long, _d, _d, _d]
+                                          _d, _long, _d, _d, _long, _d, ctypes.c_double, _d,
+                                          _d]
         lib.cdmp_leaf_forcing.restype = None
         lib.cdmp_recurrence.argtypes = [_long, _long, _d, _d, _d, _d]
         lib.cdmp_recurrence.restype = None
@@ -69,16 +98,20 @@ class ForcingKernel:
     def leaf_forcing(self, kind: str, phase: np.ndarray, column: int, c1: np.ndarray,
                      c2: np.ndarray | None, h: np.ndarray, coef: np.ndarray | None,
                      coef_column: int, MT: np.ndarray, cst: np.ndarray, G: np.ndarray,
-                     W: np.ndarray, work: np.ndarray):
+                     W: np.ndarray, work: np.ndarray, band: float | None = None):
         """A call (no arguments) that adds one leaf's stage inputs, combined by the stage
-        gains G (2, 4), into W; the sizes are checked once, here. The caller keeps every
-        array alive and in place while it uses the call.
+        gains G (2, 4), into W; the sizes are checked once, here. The call keeps every
+        array alive; the caller keeps them in place (fill them, never rebind them).
 
         phase (n_points, P): all leaves' phases at the stage points, step-major; this
         leaf's start at `column`. coef (n_points, L) or None (the coefficient is 1), this
         leaf's at `coef_column`. MT (N, n), cst (n,), W (n_points / 4, 2 n), work
-        (`work_size`).
+        (`work_size`); `band` defaults to `band_for(MT)` (pass it when MT is filled later).
         """
+        if kind not in KINDS:
+            raise ValueError(f"kind: expected one of {sorted(KINDS)}, got {kind!r}")
+        if phase.ndim != 2 or MT.ndim != 2:
+            raise ValueError("phase and MT: expected 2-d arrays")
         n_points, stride = phase.shape
         nb, n = MT.shape
         width = 1 if kind == "discrete" else 2
@@ -90,20 +123,23 @@ class ForcingKernel:
         _check(MT, nb * n, "MT")
         _check(cst, n, "cst")
         _check(G, 8, "G")
-        _check(W, n_points // 4 * 2 * n, "W")
-        _check(work, self.work_size(nb, n), "work")
+        _check(W, n_points // 4 * 2 * n, "W", out=True)
+        _check(work, self.work_size(nb, n), "work", out=True)
         coef_ptr, coef_stride = None, 0
         if coef is not None:
-            if coef.shape[0] != n_points or not 0 <= coef_column < coef.shape[1]:
-                raise ValueError("coef: expected one row per stage point")
+            if coef.ndim != 2 or coef.shape[0] != n_points or not 0 <= coef_column < coef.shape[1]:
+                raise ValueError("coef: expected one row per stage point (n_points, L)")
             _check(coef, coef.size, "coef")
             coef_stride = coef.shape[1]
-            coef_ptr = ctypes.cast(coef.ctypes.data + 8 * coef_column, _d)
-        ph_ptr = ctypes.cast(phase.ctypes.data + 8 * column, _d)
+            coef_ptr = coef[:, coef_column:].ctypes.data_as(_d)  # the view keeps coef alive
+        _separate({"W": W, "work": work}, {"phase": phase, "c1": c1, "c2": c2, "h": h,
+                                           "coef": coef, "MT": MT, "cst": cst, "G": G})
+        band = band_for(MT) if band is None else float(band)
         return functools.partial(
-            self.lib.cdmp_leaf_forcing, 0 if kind == "discrete" else 1, n_points, stride,
-            ph_ptr, nb, _ptr(c1), _ptr(c2 if width == 2 else c1), _ptr(h), coef_ptr,
-            coef_stride, _ptr(MT), _ptr(cst), n, _ptr(G), _ptr(W), _ptr(work))
+            self.lib.cdmp_leaf_forcing, KINDS[kind], n_points, stride,
+            phase[:, column:].ctypes.data_as(_d), nb, _ptr(c1),
+            _ptr(c2 if width == 2 else c1), _ptr(h), coef_ptr, coef_stride, _ptr(MT),
+            _ptr(cst), n, _ptr(G), band, _ptr(W), _ptr(work))
 
     def recurrence(self, r: np.ndarray, v0: np.ndarray, W: np.ndarray, Y: np.ndarray,
                    n_steps: int):
@@ -113,7 +149,8 @@ class ForcingKernel:
         _check(r, 4, "r")
         _check(v0, 2 * n, "v0")
         _check(W, n_steps * 2 * n, "W")
-        _check(Y, n_steps * 2 * n, "Y")
+        _check(Y, n_steps * 2 * n, "Y", out=True)
+        _separate({"Y": Y}, {"r": r, "v0": v0, "W": W})
         return functools.partial(self.lib.cdmp_recurrence, n_steps, n, _ptr(r), _ptr(v0),
                                  _ptr(W), _ptr(Y))
 

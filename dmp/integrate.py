@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 
 from contraction.errors import InputError
-from dmp import codegen
+from dmp import codegen, forcing_kernel
 from dmp.combine import Modulated, Parallel, Sequence, node_key
 from dmp.compose import DMPSystem, build
 
@@ -184,7 +184,7 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
 
 
 # --- open loop: the forcing precomputed -----------------------------------------------------
-# Entries keep their block buffers (the stage phases and the combined inputs of up to 2048
+# Entries keep their block buffers (the stage phases and the combined inputs of up to 512
 # steps: preallocated, they save the page faults of fresh arrays on every call), so fewer
 # of them than of compiled functions.
 OPEN_MEMO_SIZE = 8
@@ -192,7 +192,8 @@ _open_memo: OrderedDict = OrderedDict()
 
 
 def _open_loop_applies(node) -> bool:
-    return isinstance(node, Modulated | Parallel | Sequence) and codegen.compiler() is not None
+    return (isinstance(node, Modulated | Parallel | Sequence) and codegen.compiler() is not None
+            and forcing_kernel.load() is not None)
 
 
 def _open_loop_states(node, dt: float, n_steps: int):

@@ -194,10 +194,11 @@ class OpenLoopRollout:
         self.yz0 = np.concatenate([y0, z0]).astype(float)
         self.R, self.G = linear_step(alpha_z, beta_z, tau, self.dt)
         self.block = min(self.n_steps, BLOCK)
-        stages = stage_function(self.terms, t, self.dt, self.block)
-        self.raw_stages = codegen.raw_function(stages)
-        self.kernel = forcing_kernel.load()
-        if self.raw_stages is None or self.kernel is None:
+        self.kernel = forcing_kernel.load()  # first: without it nothing else is worth building
+        if self.kernel is None:
+            raise RuntimeError("cdmp: the open-loop rollout needs a C compiler")
+        self.raw_stages = codegen.raw_function(stage_function(self.terms, t, self.dt, self.block))
+        if self.raw_stages is None:
             raise RuntimeError("cdmp: the open-loop rollout needs a C compiler")
         P, L, B = self.ph0.size, len(self.terms), self.block
         self._ph_in, self._times = np.empty(P), np.empty(B)

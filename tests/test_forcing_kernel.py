@@ -31,7 +31,7 @@ def dense_forcing(kind, phase, c, h, coef, MT, cst, G):
         e = np.exp(np.maximum(a - a.max(axis=1, keepdims=True), -700.0))
         phi = s[:, None] * e / e.sum(axis=1, keepdims=True)
     else:
-        r = np.hypot(phase[:, 0], phase[:, 1])
+        r = np.sqrt(phase[:, 0] * phase[:, 0] + phase[:, 1] * phase[:, 1])  # as the graph
         cosd = np.cos(c)[None, :] * (phase[:, :1] / r[:, None]) \
             + np.sin(c)[None, :] * (phase[:, 1:2] / r[:, None])
         e = np.exp(np.maximum(h[None, :] * (cosd - 1.0), -700.0))
@@ -101,6 +101,63 @@ def test_a_nan_phase_gives_nan_not_a_finite_forcing(kernel, kind):
     assert np.isnan(W[bad]).all() and np.isfinite(W[~bad]).all()
 
 
+@pytest.mark.parametrize("nb", [1000, 2000])
+def test_many_rhythmic_bases_keep_the_graphs_rounding(kernel, nb):
+    # h = 2.5 N magnifies an ulp of cos d: a fused multiply-add there was 2.3e-13 at N = 2000
+    args = case("rhythmic", 40, nb, 2, seed=nb)
+    W, ref = run_kernel(kernel, "rhythmic", *args), dense_forcing("rhythmic", *args)
+    assert np.abs(W - ref).max() <= 1e-14 * np.abs(ref).max()
+
+
+def test_band_widens_for_an_outlying_weight(kernel):
+    # a weight 1e12 times the others: its basis function's far tail still counts
+    phase, c, h, k, MT, cst, G = case("discrete", 60, 30, 2, seed=8, coef=False)
+    typical = np.abs(dense_forcing("discrete", phase, c, h, k, MT, cst, G)).max()
+    MT = MT.copy()
+    MT[3] *= 1e12
+    W, ref = (run_kernel(kernel, "discrete", phase, c, h, k, MT, cst, G),
+              dense_forcing("discrete", phase, c, h, k, MT, cst, G))
+    assert np.all(np.abs(W - ref) <= 1e-13 * (np.abs(ref) + typical))
+    assert forcing_kernel.band_for(MT) < forcing_kernel.BAND - 20
+    assert forcing_kernel.band_for(MT[:, :1] * 0.0) == forcing_kernel.BAND
+
+
+def test_a_temporary_phase_array_is_kept_alive(kernel):
+    import gc
+
+    phase, c, h, k, MT, cst, G = case("discrete", 40, 30, 2, seed=9)
+    W = np.zeros((40, 4))
+    call = kernel.leaf_forcing("discrete", np.ascontiguousarray(phase * 1.0), 0, c, None, h,
+                               np.ascontiguousarray(k.reshape(-1, 1) * 1.0), 0, MT, cst, G, W,
+                               np.empty(kernel.work_size(30, 2)))
+    gc.collect()
+    junk = [np.full(phase.shape, 7.0) for _ in range(50)]  # reuse of freed memory shows
+    call()
+    del junk
+    ref = dense_forcing("discrete", phase, c, h, k, MT, cst, G)
+    assert np.abs(W - ref).max() <= 1e-13 * np.abs(ref).max()
+
+
+def test_exp_overflows_to_inf_and_keeps_nan(kernel):
+    got = kernel.exp(np.array([709.0, 709.5, 800.0, np.inf, np.nan]))
+    assert got[0] == pytest.approx(np.exp(709.0), rel=4 * EPS)
+    assert np.all(got[1:4] == np.inf) and np.isnan(got[4])
+
+
+def test_a_radius_that_underflows_gives_nan_like_the_graph(kernel):
+    # |x|^2 underflows: the unit vector is no longer one and the exponents overflow
+    phase, c, h, k, MT, cst, G = case("rhythmic", 12, 1500, 2, seed=10, coef=False)
+    phase = phase.copy()
+    phase[16:20] = [2.72e-162, 0.0]  # |x|^2 = 7e-324: |u| = 1.22
+    W = run_kernel(kernel, "rhythmic", phase, c, h, k, MT, cst, G)
+    with np.errstate(all="ignore"):
+        ref = dense_forcing("rhythmic", phase, c, h, k, MT, cst, G)
+    assert np.isnan(ref[4]).all() and np.isnan(W[4]).all()
+    ok = np.ones(12, bool)
+    ok[4] = False
+    assert np.abs(W[ok] - ref[ok]).max() <= 1e-13 * np.abs(ref[ok]).max()
+
+
 def test_exp_is_within_two_ulp_of_numpy(kernel):
     rng = np.random.default_rng(0)
     x = np.concatenate([np.linspace(-708.0, 709.0, 200_001), rng.uniform(-50.0, 0.0, 100_000),
@@ -148,6 +205,21 @@ def test_sizes_are_checked_before_the_c_code_runs(kernel):
                             np.asfortranarray(MT), cst, G, W, work)
     with pytest.raises(ValueError, match="phase"):
         kernel.leaf_forcing("rhythmic", phase, 0, c, c, h, None, 0, MT, cst, G, W, work)
+    with pytest.raises(ValueError, match="kind"):
+        kernel.leaf_forcing("Discrete", phase, 0, c, None, h, None, 0, MT, cst, G, W, work)
+    with pytest.raises(ValueError, match="coef"):
+        kernel.leaf_forcing("discrete", phase, 0, c, None, h, np.ones(32), 0, MT, cst, G, W,
+                            work)
+    frozen = W.copy()
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError, match="writeable"):
+        kernel.leaf_forcing("discrete", phase, 0, c, None, h, None, 0, MT, cst, G, frozen, work)
+    both = np.zeros(W.size + work.size)
+    with pytest.raises(ValueError, match="overlaps"):
+        kernel.leaf_forcing("discrete", phase, 0, c, None, h, None, 0, MT, cst, G,
+                            both[:W.size].reshape(W.shape), both[W.size // 2:])
+    with pytest.raises(ValueError, match="overlaps"):
+        kernel.recurrence(np.eye(2).ravel(), np.zeros(4), W, W, 8)
 
 
 def test_cpu_identity_keys_the_native_build(monkeypatch, tmp_path):
@@ -180,6 +252,11 @@ def test_a_kernel_that_does_not_compile_falls_back_to_the_closed_loop(monkeypatc
         assert any("did not compile" in str(w.message) for w in seen)
         with pytest.raises(RuntimeError, match="C compiler"):
             openloop.OpenLoopRollout(node, 1e-3, 10)
+
+        def not_built(*_a, **_k):
+            raise AssertionError("the open loop's stage function was built without a kernel")
+
+        monkeypatch.setattr(openloop, "stage_function", not_built)
         got = integrate.rollout(node, dt=1e-3, t_end=0.3)  # the closed-loop function
         assert np.abs(got.y - ref.y).max() <= 1e-12 * np.abs(ref.y).max()
     finally:
