@@ -262,6 +262,14 @@ class RawFunction:
             self._res[i] = a.ctypes.data
         self._bound = (inputs, outputs)
 
+    def c_entry(self) -> tuple[int, int, int, int, int]:
+        """(function, argument table, result table, iw, w) addresses, for C code that calls
+        the function itself with the CasADi signature ``int f(const double **arg, double
+        **res, long long *iw, double *w, int mem)``. The tables are this instance's: the
+        caller fills them and keeps this instance alive."""
+        return (ctypes.cast(self._fn, ctypes.c_void_p).value, ctypes.addressof(self._arg),
+                ctypes.addressof(self._res), self._iw.ctypes.data, self._w.ctypes.data)
+
     def run(self) -> None:
         """Evaluate into the bound output buffers."""
         if self._fn(*self._call):

@@ -54,7 +54,7 @@ typedef unsigned long long uvec __attribute__((vector_size(VW * sizeof(long long
 #define NO_FMA_BODY
 #endif
 
-int cdmp_kernel_version(void) { return 3; }
+int cdmp_kernel_version(void) { return 4; }
 int cdmp_kernel_lanes(void) { return VW; }
 
 static inline vec vload(const double *p)
@@ -294,4 +294,32 @@ void cdmp_recurrence(long n_steps, long n, const double *restrict r,
         }
         prev = out;
     }
+}
+
+/* The phases' RK4 over n_steps, calling the compiled CasADi step function `fn`
+ * (`dmp.openloop.stage_step_function`): (phase (P,), t) -> (next phase (P,), stage phases
+ * (P, 4), coefficients (L, 4)), column-major: step k's stages land in rows 4 k .. 4 k + 3
+ * of S (4 n_steps, P) and C (4 n_steps, L), its next phase in row k of Ph (n_steps, P).
+ * arg, res, iw, w: the function's own tables and work arrays (`RawFunction.c_entry`).
+ * Returns the step function's nonzero status, or 0. */
+typedef int (*casadi_step)(const double **arg, double **res, long long *iw, double *w, int mem);
+
+int cdmp_stage_loop(void *fn, long n_steps, long P, long L, const double *ph0,
+                    const double *times, double *S, double *C, double *Ph, const double **arg,
+                    double **res, long long *iw, double *w)
+{
+    casadi_step step = (casadi_step)fn;
+    const double *ph = ph0;
+    for (long k = 0; k < n_steps; k++) {
+        arg[0] = ph;
+        arg[1] = times + k;
+        res[0] = Ph + k * P;
+        res[1] = S + 4 * k * P;
+        res[2] = C + 4 * k * L;
+        int status = step(arg, res, iw, w, 0);
+        if (status)
+            return status;
+        ph = Ph + k * P;
+    }
+    return 0;
 }

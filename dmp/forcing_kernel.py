@@ -57,7 +57,9 @@ def band_for(weights: np.ndarray) -> float:
     largest row norm stands out from the median one (invariant under a R modulation), so
     the terms left out change the forcing by less than 2e-22 N of the median row."""
     norms = np.sqrt(np.einsum("ij,ij->i", weights, weights)) if weights.size else np.zeros(0)
-    top, mid = (float(norms.max()), float(np.median(norms))) if norms.size else (0.0, 0.0)
+    # the middle of the sorted norms (np.median would import numpy.ma: 25 ms on first use)
+    srt = np.sort(norms)
+    top, mid = (float(srt[-1]), float(srt[srt.size // 2])) if srt.size else (0.0, 0.0)
     if not np.isfinite(top):
         return BAND  # non-finite weights: NaN/inf reach the forcing either way
     if top == 0.0:
@@ -81,6 +83,10 @@ class ForcingKernel:
         lib.cdmp_leaf_forcing.restype = None
         lib.cdmp_recurrence.argtypes = [_long, _long, _d, _d, _d, _d]
         lib.cdmp_recurrence.restype = None
+        _vp = ctypes.c_void_p
+        lib.cdmp_stage_loop.argtypes = [_vp, _long, _long, _long, _d, _d, _d, _d, _d, _vp, _vp,
+                                        _vp, _vp]
+        lib.cdmp_stage_loop.restype = ctypes.c_int
         lib.cdmp_kernel_lanes.restype = ctypes.c_int
         self.lanes = int(lib.cdmp_kernel_lanes())  # doubles per vector in this build
 
@@ -153,6 +159,31 @@ class ForcingKernel:
         _separate({"Y": Y}, {"r": r, "v0": v0, "W": W})
         return functools.partial(self.lib.cdmp_recurrence, n_steps, n, _ptr(r), _ptr(v0),
                                  _ptr(W), _ptr(Y))
+
+
+    def stage_loop(self, step, ph0: np.ndarray, times: np.ndarray, S: np.ndarray,
+                   C: np.ndarray, Ph: np.ndarray):
+        """A call (no arguments, returns the status) that runs the compiled step function
+        `step` (a `dmp.codegen.RawFunction` of `dmp.openloop.stage_step_function`) over
+        ``len(times)`` steps from ph0: stage phases into S (4 S, P), coefficients into C
+        (4 S, L), the phase after each step into Ph (S, P). Kept alive as for
+        `leaf_forcing` (and `step` with it)."""
+        n_steps, P = times.size, ph0.size
+        L = C.shape[1] if C.ndim == 2 else -1
+        if step.nnz_in != [P, 1] or step.nnz_out != [P, 4 * P, 4 * L]:
+            raise ValueError(f"step: expected (P,), (1,) -> (P,), (P, 4), (L, 4) with P = {P}, "
+                             f"L = {L}; got {step.nnz_in} -> {step.nnz_out}")
+        _check(ph0, P, "ph0")
+        _check(times, n_steps, "times")
+        _check(S, 4 * n_steps * P, "S", out=True)
+        _check(C, 4 * n_steps * L, "C", out=True)
+        _check(Ph, n_steps * P, "Ph", out=True)
+        _separate({"S": S, "C": C, "Ph": Ph}, {"ph0": ph0, "times": times})
+        fn, arg, res, iw, w = step.c_entry()
+        call = functools.partial(self.lib.cdmp_stage_loop, fn, n_steps, P, L, _ptr(ph0),
+                                 _ptr(times), _ptr(S), _ptr(C), _ptr(Ph), arg, res, iw, w)
+        call.step = step  # its tables and library stay alive with the call
+        return call
 
 
 FLAG_SETS = (("-O3", "-march=native"), ("-O3",))  # best first

@@ -8,7 +8,8 @@ evaluating the full right-hand side 4 times per step:
 
 1. the phases of every leaf at the 4 stages of every step, and each leaf's input
    coefficient (its product of parallel weights and sequence activations, a function of t
-   only) at the stage times: one CasADi function, no exponentials;
+   only) at the stage times: one step of them is a CasADi function (compiled; no
+   exponentials), which the kernel calls step after step;
 2. per leaf, the forcing kernel (`dmp/forcing_kernel.c`): the basis features at the stage
    phases, their product with the leaf's modulated weights ``a R W^T`` and constants, and
    the combination over the stages by the gains g_j, summed over the leaves;
@@ -32,7 +33,7 @@ import numpy as np
 from dmp import basis, codegen, forcing_kernel
 from dmp.combine import Modulated, Parallel, Sequence, window
 
-BLOCK = 512  # steps per pass at most: the stage function's size (its build time) and memory
+BLOCK = 512  # steps per pass at most: bounds the buffers (and keeps them in cache)
 
 
 @dataclass
@@ -89,11 +90,10 @@ def rk4_stages(rate, ph, t, dt: float):
     return ph + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), (ph, s2, s3, s4)
 
 
-def stage_function(terms: list[LeafTerm], t: ca.SX, dt: float, n_steps: int) -> ca.Function:
-    """``(phase0 (P,), times (1, S)) -> (stage phases (P, 4S), coefs (L, 4S), phases (P, S))``.
-
-    Column ``4 k + j`` holds stage j of step k (see `rk4_stages`).
-    """
+def stage_step_function(terms: list[LeafTerm], t: ca.SX, dt: float) -> ca.Function:
+    """One RK4 step of every leaf's phase: ``(phase (P,), t) -> (next phase (P,), stage
+    phases (P, 4), coefficients (L, 4))``, stage j in column j (see `rk4_stages`); the
+    forcing kernel loops it over the steps (`ForcingKernel.stage_loop`)."""
     sizes = [tm.leaf.primitive.n_phase for tm in terms]
     ph, tt = ca.SX.sym("ph", sum(sizes)), ca.SX.sym("t")
     coefs = ca.Function("coefs", [t], [ca.vertcat(*[tm.coef for tm in terms])])
@@ -107,12 +107,8 @@ def stage_function(terms: list[LeafTerm], t: ca.SX, dt: float, n_steps: int) -> 
 
     nxt, stages = rk4_stages(rate, ph, tt, dt)
     cs = ca.horzcat(coefs(tt), coefs(tt + dt / 2), coefs(tt + dt / 2), coefs(tt + dt))
-    step = ca.Function("stage_step", [ph, tt], [nxt, ca.horzcat(*stages), cs, nxt])
-    acc = step.mapaccum("stage_acc", n_steps, 1)
-    ph0, times = ca.MX.sym("phase0", sum(sizes)), ca.MX.sym("times", 1, n_steps)
-    _, S, C, P = acc(ph0, times)
-    return ca.Function("cdmp_openloop_stages", [ph0, times], [S, C, P],
-                       ["phase0", "times"], ["stages", "coefs", "phases"])
+    return ca.Function("cdmp_openloop_stage_step", [ph, tt], [nxt, ca.horzcat(*stages), cs],
+                       ["phase", "t"], ["next", "stages", "coefs"])
 
 
 def linear_step(alpha_z: float, beta_z: float, tau: float, dt: float):
@@ -197,13 +193,14 @@ class OpenLoopRollout:
         self.kernel = forcing_kernel.load()  # first: without it nothing else is worth building
         if self.kernel is None:
             raise RuntimeError("cdmp: the open-loop rollout needs a C compiler")
-        self.raw_stages = codegen.raw_function(stage_function(self.terms, t, self.dt, self.block))
-        if self.raw_stages is None:
+        self.raw_step = codegen.raw_function(stage_step_function(self.terms, t, self.dt))
+        if self.raw_step is None:
             raise RuntimeError("cdmp: the open-loop rollout needs a C compiler")
         P, L, B = self.ph0.size, len(self.terms), self.block
         self._ph_in, self._times = np.empty(P), np.empty(B)
         self._S, self._C, self._P = np.empty((4 * B, P)), np.empty((4 * B, L)), np.empty((B, P))
-        self.raw_stages.bind([self._ph_in, self._times], [self._S, self._C, self._P])
+        self._stages = self.kernel.stage_loop(self.raw_step, self._ph_in, self._times,
+                                              self._S, self._C, self._P)
         self._v_in, self._W = np.empty(2 * self.n), np.empty((B, 2 * self.n))
         self._Y = np.empty((B, 2 * self.n))
         self._r = np.ascontiguousarray(self.R.ravel())
@@ -235,7 +232,8 @@ class OpenLoopRollout:
             m = min(B, self.n_steps - k0)  # the last block runs whole, its tail is dropped
             self._ph_in[:] = ph
             self._times[:] = (k0 + np.arange(B)) * self.dt
-            self.raw_stages.run()
+            if self._stages():
+                raise RuntimeError("cdmp: the compiled phase step returned an error")
             self._W.fill(0.0)
             for call in self._leaf_calls:
                 call()

@@ -256,7 +256,7 @@ def test_a_kernel_that_does_not_compile_falls_back_to_the_closed_loop(monkeypatc
         def not_built(*_a, **_k):
             raise AssertionError("the open loop's stage function was built without a kernel")
 
-        monkeypatch.setattr(openloop, "stage_function", not_built)
+        monkeypatch.setattr(openloop, "stage_step_function", not_built)
         got = integrate.rollout(node, dt=1e-3, t_end=0.3)  # the closed-loop function
         assert np.abs(got.y - ref.y).max() <= 1e-12 * np.abs(ref.y).max()
     finally:
