@@ -272,3 +272,22 @@ def demo():
 def letter_primitive():
     t, y = demo()
     return dmp.learn(t, y, n_basis=20)
+
+
+def test_stage_loop_checks_the_step_function(kernel):
+    import casadi as ca
+
+    t = ca.SX.sym("t")
+    node = Modulated(letter_primitive())
+    step = codegen.raw_function(openloop.stage_step_function(openloop.leaf_terms(node, t), t,
+                                                             1e-3))
+    S, C, Ph = np.empty((40, 1)), np.empty((40, 1)), np.empty((10, 1))
+    call = kernel.stage_loop(step, np.ones(1), np.arange(10) * 1e-3, S, C, Ph)
+    assert call() == 0
+    # RK4 of tau ds = -alpha_s s from s = 1: the next phase is the last stage's successor
+    assert np.all(np.diff(Ph[:, 0]) < 0) and Ph[0, 0] < 1.0 and np.all(C == 1.0)
+    with pytest.raises(ValueError, match="step"):
+        kernel.stage_loop(step, np.ones(2), np.arange(10) * 1e-3, np.empty((40, 2)), C,
+                          np.empty((10, 2)))
+    with pytest.raises(ValueError, match="S"):
+        kernel.stage_loop(step, np.ones(1), np.arange(10) * 1e-3, np.empty((39, 1)), C, Ph)
