@@ -195,10 +195,11 @@ class OpenLoopRollout(openloop.OpenLoopRollout):
 class OpenLoopBatch:
     """Many modulated variants of one primitive by the open-loop method of `dmp.openloop`.
 
-    One compiled function serves every variant for the phase RK4, with the time scale k
-    as an input; per variant, the forcing kernel (`dmp.forcing_kernel`) forms the features
-    at the stage phases, their product with ``a R W^T`` and the stage combination, and
-    runs the linear recurrence with the variant's 2 x 2 step matrix. The same RK4 as
+    One compiled step serves every variant for the phase RK4, with the time scale k as an
+    input, looped over the steps by the forcing kernel (`dmp.forcing_kernel`); per variant
+    the kernel forms the features at the stage phases, their product with ``a R W^T`` and
+    the stage combination, and runs the linear recurrence with the variant's 2 x 2 step
+    matrix. The same RK4 as
     `dmp.rollout` of each ``primitive.modulate(...)`` (to rounding; tests/test_bench_smoke.py).
 
     Parameters
@@ -214,22 +215,23 @@ class OpenLoopBatch:
     def __init__(self, primitive, dt: float, n_steps: int):
         self.prim, self.dt, self.n_steps = primitive, float(dt), int(n_steps)
         prim, n, S = primitive, primitive.n_dims, self.n_steps
+        self.kernel = forcing_kernel.load()
+        if self.kernel is None:
+            raise RuntimeError("cdmp: the open-loop batch needs a C compiler")
         ph, k, t = ca.SX.sym("ph", prim.n_phase), ca.SX.sym("k"), ca.SX.sym("t")
         nxt, stages = openloop.rk4_stages(lambda x, _t: prim.phase_rate(x, k), ph, t,
                                           self.dt)
-        step = ca.Function("batch_stage", [ph, k], [nxt, k, ca.horzcat(*stages)])
-        # k rides along as a second accumulator: constant, not repeated per step
-        acc = step.mapaccum("batch_stage_acc", S, [0, 1], [0, 1])
-        p0, kk = ca.MX.sym("phase0", prim.n_phase), ca.MX.sym("k")
-        _, _, St = acc(p0, kk)
-        stage_fn = ca.Function("cdmp_batch_stages", [p0, kk], [St])
-        self.raw_stages = codegen.raw_function(stage_fn)
-        self.kernel = forcing_kernel.load()
-        if self.raw_stages is None or self.kernel is None:
+        # one step, the time scale k a third input; no coefficients (a single leaf's are 1)
+        step = ca.Function("cdmp_batch_stage_step", [ph, t, k],
+                           [nxt, ca.horzcat(*stages), ca.SX(0, 4)])
+        self.raw_step = codegen.raw_function(step)
+        if self.raw_step is None:
             raise RuntimeError("cdmp: the open-loop batch needs a C compiler")
-        self._ph0, self._k = np.empty(prim.n_phase), np.empty(1)
+        self._ph0, self._k, self._times = np.empty(prim.n_phase), np.empty(1), np.zeros(S)
         self._S = np.empty((4 * S, prim.n_phase))  # step-major stage phases
-        self.raw_stages.bind([self._ph0, self._k], [self._S])
+        self._P = np.empty((S, prim.n_phase))
+        self._stages = self.kernel.stage_loop(self.raw_step, self._ph0, self._times, self._S,
+                                              np.empty((4 * S, 0)), self._P, extra=(self._k,))
         c, h = openloop.centres(prim)
         c1, c2 = (c, None) if prim.kind == "discrete" else openloop.cos_sin(c)
         # filled per variant, in place: the prepared calls hold their addresses
@@ -264,7 +266,8 @@ class OpenLoopBatch:
             self._cst[:] = aR @ (az_bz * prim.goal) + az_bz * b
             self._ph0[:] = prim.phase_start(0.0, k)
             self._k[0] = k
-            self.raw_stages.run()
+            if self._stages():
+                raise RuntimeError("cdmp: the compiled phase step returned an error")
             Rm, self._G[:] = openloop.linear_step(prim.alpha_z, prim.beta_z, prim.tau * k,
                                                   self.dt)
             self._r[:] = Rm.ravel()

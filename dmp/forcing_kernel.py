@@ -162,17 +162,22 @@ class ForcingKernel:
 
 
     def stage_loop(self, step, ph0: np.ndarray, times: np.ndarray, S: np.ndarray,
-                   C: np.ndarray, Ph: np.ndarray):
+                   C: np.ndarray, Ph: np.ndarray, extra: tuple = ()):
         """A call (no arguments, returns the status) that runs the compiled step function
         `step` (a `dmp.codegen.RawFunction` of `dmp.openloop.stage_step_function`) over
         ``len(times)`` steps from ph0: stage phases into S (4 S, P), coefficients into C
-        (4 S, L), the phase after each step into Ph (S, P). Kept alive as for
-        `leaf_forcing` (and `step` with it)."""
+        (4 S, L), the phase after each step into Ph (S, P). `extra` are the step's further
+        inputs (constant over the steps; filled in place between calls). Kept alive as
+        for `leaf_forcing` (and `step` with it)."""
         n_steps, P = times.size, ph0.size
         L = C.shape[1] if C.ndim == 2 else -1
-        if step.nnz_in != [P, 1] or step.nnz_out != [P, 4 * P, 4 * L]:
-            raise ValueError(f"step: expected (P,), (1,) -> (P,), (P, 4), (L, 4) with P = {P}, "
+        sizes_in = [P, 1] + [a.size for a in extra]
+        if step.nnz_in != sizes_in or step.nnz_out != [P, 4 * P, 4 * L]:
+            raise ValueError(f"step: expected {sizes_in} -> (P,), (P, 4), (L, 4) with P = {P}, "
                              f"L = {L}; got {step.nnz_in} -> {step.nnz_out}")
+        for i, a in enumerate(extra):
+            _check(a, a.size, f"extra[{i}]")
+            step._arg[2 + i] = a.ctypes.data  # the loop sets only the phase and the time
         _check(ph0, P, "ph0")
         _check(times, n_steps, "times")
         _check(S, 4 * n_steps * P, "S", out=True)
@@ -182,7 +187,7 @@ class ForcingKernel:
         fn, arg, res, iw, w = step.c_entry()
         call = functools.partial(self.lib.cdmp_stage_loop, fn, n_steps, P, L, _ptr(ph0),
                                  _ptr(times), _ptr(S), _ptr(C), _ptr(Ph), arg, res, iw, w)
-        call.step = step  # its tables and library stay alive with the call
+        call.step, call.extra = step, extra  # its tables, library and inputs stay alive
         return call
 
 
