@@ -224,6 +224,7 @@ class RawFunction:
         if work(*[ctypes.byref(s) for s in sizes]):
             raise RuntimeError(f"cdmp: {name}_work failed")
         n_arg, n_res, n_iw, n_w = (max(int(s.value), 1) for s in sizes)
+        self.name, self.work_sizes = name, (n_arg, n_res, n_iw, n_w)
         n_in = getattr(self.lib, f"{name}_n_in")
         n_out = getattr(self.lib, f"{name}_n_out")
         n_in.restype = n_out.restype = ctypes.c_longlong
@@ -262,13 +263,16 @@ class RawFunction:
             self._res[i] = a.ctypes.data
         self._bound = (inputs, outputs)
 
-    def c_entry(self) -> tuple[int, int, int, int, int]:
-        """(function, argument table, result table, iw, w) addresses, for C code that calls
-        the function itself with the CasADi signature ``int f(const double **arg, double
-        **res, long long *iw, double *w, int mem)``. The tables are this instance's: the
-        caller fills them and keeps this instance alive."""
-        return (ctypes.cast(self._fn, ctypes.c_void_p).value, ctypes.addressof(self._arg),
-                ctypes.addressof(self._res), self._iw.ctypes.data, self._w.ctypes.data)
+    def c_entry(self) -> tuple[int, tuple[int, int, int, int]]:
+        """(function address, (sz_arg, sz_res, sz_iw, sz_w)) for C code that calls the
+        function itself with the CasADi signature ``int f(const double **arg, double **res,
+        long long *iw, double *w, int mem)``, through tables and work arrays of its own
+        (not this instance's, which `bind` and `run` use). The caller keeps this instance
+        alive (it holds the library). Refused for a function that needs CasADi memory
+        (checkout / alloc_mem), which such a caller would not manage."""
+        if hasattr(self.lib, f"{self.name}_alloc_mem") or hasattr(self.lib, f"{self.name}_init"):
+            raise ValueError(f"cdmp: {self.name} needs CasADi memory; call it through run()")
+        return ctypes.cast(self._fn, ctypes.c_void_p).value, self.work_sizes
 
     def run(self) -> None:
         """Evaluate into the bound output buffers."""

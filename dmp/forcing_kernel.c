@@ -308,18 +308,20 @@ int cdmp_stage_loop(void *fn, long n_steps, long P, long L, const double *ph0,
                     const double *times, double *S, double *C, double *Ph, const double **arg,
                     double **res, long long *iw, double *w)
 {
-    casadi_step step = (casadi_step)fn;
+    casadi_step step;
+    memcpy(&step, &fn, sizeof step); /* a function pointer from dlsym's object pointer */
     const double *ph = ph0;
-    for (long k = 0; k < n_steps; k++) {
+    int status = 0;
+    for (long k = 0; k < n_steps && !status; k++) {
         arg[0] = ph;
         arg[1] = times + k;
         res[0] = Ph + k * P;
         res[1] = S + 4 * k * P;
         res[2] = C + 4 * k * L;
-        int status = step(arg, res, iw, w, 0);
-        if (status)
-            return status;
+        status = step(arg, res, iw, w, 0);
         ph = Ph + k * P;
     }
-    return 0;
+    arg[0] = arg[1] = NULL; /* nothing left pointing into the caller's buffers */
+    res[0] = res[1] = res[2] = NULL;
+    return status;
 }

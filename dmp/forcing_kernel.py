@@ -57,9 +57,10 @@ def band_for(weights: np.ndarray) -> float:
     largest row norm stands out from the median one (invariant under a R modulation), so
     the terms left out change the forcing by less than 2e-22 N of the median row."""
     norms = np.sqrt(np.einsum("ij,ij->i", weights, weights)) if weights.size else np.zeros(0)
-    # the middle of the sorted norms (np.median would import numpy.ma: 25 ms on first use)
-    srt = np.sort(norms)
-    top, mid = (float(srt[-1]), float(srt[srt.size // 2])) if srt.size else (0.0, 0.0)
+    # the median from the sorted norms (np.median would import numpy.ma: 25 ms on first use)
+    srt, n = np.sort(norms), norms.size
+    top, mid = ((float(srt[-1]), 0.5 * float(srt[(n - 1) // 2] + srt[n // 2])) if n
+                else (0.0, 0.0))
     if not np.isfinite(top):
         return BAND  # non-finite weights: NaN/inf reach the forcing either way
     if top == 0.0:
@@ -171,23 +172,30 @@ class ForcingKernel:
         for `leaf_forcing` (and `step` with it)."""
         n_steps, P = times.size, ph0.size
         L = C.shape[1] if C.ndim == 2 else -1
+        for i, a in enumerate(extra):
+            _check(a, 0, f"extra[{i}]")
         sizes_in = [P, 1] + [a.size for a in extra]
         if step.nnz_in != sizes_in or step.nnz_out != [P, 4 * P, 4 * L]:
             raise ValueError(f"step: expected {sizes_in} -> (P,), (P, 4), (L, 4) with P = {P}, "
                              f"L = {L}; got {step.nnz_in} -> {step.nnz_out}")
-        for i, a in enumerate(extra):
-            _check(a, a.size, f"extra[{i}]")
-            step._arg[2 + i] = a.ctypes.data  # the loop sets only the phase and the time
         _check(ph0, P, "ph0")
         _check(times, n_steps, "times")
         _check(S, 4 * n_steps * P, "S", out=True)
         _check(C, 4 * n_steps * L, "C", out=True)
         _check(Ph, n_steps * P, "Ph", out=True)
-        _separate({"S": S, "C": C, "Ph": Ph}, {"ph0": ph0, "times": times})
-        fn, arg, res, iw, w = step.c_entry()
+        _separate({"S": S, "C": C, "Ph": Ph},
+                  {"ph0": ph0, "times": times, **{f"extra[{i}]": a for i, a in enumerate(extra)}})
+        fn, (n_arg, n_res, n_iw, n_w) = step.c_entry()
+        # the loop's own tables and work: a bind() or run() of `step` cannot reach them
+        arg, res = (ctypes.c_void_p * n_arg)(), (ctypes.c_void_p * n_res)()
+        for i, a in enumerate(extra):
+            arg[2 + i] = a.ctypes.data  # the loop sets only the phase and the time
+        iw, w = np.zeros(n_iw, dtype=np.int64), np.zeros(n_w)
         call = functools.partial(self.lib.cdmp_stage_loop, fn, n_steps, P, L, _ptr(ph0),
-                                 _ptr(times), _ptr(S), _ptr(C), _ptr(Ph), arg, res, iw, w)
-        call.step, call.extra = step, extra  # its tables, library and inputs stay alive
+                                 _ptr(times), _ptr(S), _ptr(C), _ptr(Ph),
+                                 ctypes.addressof(arg), ctypes.addressof(res), iw.ctypes.data,
+                                 w.ctypes.data)
+        call.keep = (step, extra, arg, res, iw, w)  # the library, inputs, tables, work
         return call
 
 

@@ -291,3 +291,48 @@ def test_stage_loop_checks_the_step_function(kernel):
                           np.empty((10, 2)))
     with pytest.raises(ValueError, match="S"):
         kernel.stage_loop(step, np.ones(1), np.arange(10) * 1e-3, np.empty((39, 1)), C, Ph)
+
+
+def _tree():
+    a = letter_primitive()
+    seq = dmp.sequence([a.modulate(), a.modulate(scale=2.0)], [0.0, 0.4],
+                       [(0, 0, 0.35, 0.45), (0.35, 0.45, np.inf, np.inf)])
+    return dmp.parallel([seq, a.modulate(time_scale=1.5).shifted(0.05)], [0.7, 0.3])
+
+
+def test_stage_loop_equals_the_casadi_step_called_step_by_step(kernel):
+    import casadi as ca
+
+    t = ca.SX.sym("t")
+    node, dt, n = _tree(), 2.5e-3, 37
+    fn = openloop.stage_step_function(openloop.leaf_terms(node, t), t, dt)
+    ol = openloop.OpenLoopRollout(node, dt, n)
+    P, L = ol.ph0.size, len(ol.terms)
+    S, C, Ph = np.empty((4 * n, P)), np.empty((4 * n, L)), np.empty((n, P))
+    times = np.arange(n) * dt
+    assert kernel.stage_loop(codegen.raw_function(fn), ol.ph0.copy(), times, S, C, Ph)() == 0
+    ph = ol.ph0.copy()
+    for k in range(n):
+        nxt, st, cs = (np.asarray(v) for v in fn(ph, times[k]))
+        assert np.allclose(S[4 * k:4 * k + 4], st.T, rtol=1e-15, atol=0)
+        assert np.allclose(C[4 * k:4 * k + 4], cs.T, rtol=1e-15, atol=0)
+        assert np.allclose(Ph[k], nxt.ravel(), rtol=1e-15, atol=0)
+        ph = Ph[k].copy()
+
+
+def test_stage_loop_tables_are_its_own(kernel):
+    # neither a rejected second loop on the same step nor a bind() of the step reaches them
+    from dmp import batch
+
+    prim = letter_primitive()
+    ob = batch.OpenLoopBatch(prim, 1e-3, 50)
+    P = batch.pack_variants(prim, [dict(scale=1.0, time_scale=1.7)])
+    ref = ob.rollout(P)
+    tmp_k = np.array([3.0])
+    with pytest.raises(ValueError):
+        kernel.stage_loop(ob.raw_step, ob._ph0, ob._times, np.empty(3), np.empty((200, 0)),
+                          ob._P, extra=(tmp_k,))
+    del tmp_k
+    ob.raw_step.bind([np.zeros(prim.n_phase), np.zeros(1), np.full(1, 9.0)],
+                     [np.zeros(prim.n_phase), np.zeros(4 * prim.n_phase), np.zeros(0)])
+    assert np.array_equal(ob.rollout(P), ref)
