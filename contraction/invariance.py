@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from contraction.branch_bound import prove_on_box
-from contraction.intervals import IntervalFunction, box_args
+from contraction.interval_graph import IntervalFunction, box_args
 from contraction.region import Box
 from contraction.system import System
 

@@ -238,7 +238,7 @@ class _VertexCuts:
     """Vertex matrices of the enclosure of J over a cell (for cutting planes only)."""
 
     def __init__(self, system, t_range, typical: np.ndarray, max_free: int = 4):
-        from contraction.intervals import MeanValueFunction
+        from contraction.interval_graph import MeanValueFunction
 
         inputs = [system.x] + ([system.t] if not system.is_autonomous else [])
         self.fn = MeanValueFunction(system.jacobian(), inputs)
@@ -246,7 +246,7 @@ class _VertexCuts:
         self.typical = typical  # |J| seen at the samples, (n, n)
 
     def __call__(self, lo, hi) -> list[np.ndarray]:
-        from contraction.intervals import box_args, to_float_bounds
+        from contraction.interval_graph import box_args, to_float_bounds
 
         c = (np.asarray(lo, float) + np.asarray(hi, float)) / 2
         jl, jh = to_float_bounds(self.fn(box_args(lo, hi), box_args(c, c)))

@@ -27,7 +27,8 @@ from flint import arb
 
 from contraction.exact import to_dyadic
 from contraction.imatrix import ball_ldl_positive, negative_definite
-from contraction.intervals import MeanValueFunction, box_args, iadd, idiv, imul, ineg, point
+from contraction.interval_graph import MeanValueFunction, box_args
+from contraction.intervals import iadd, idiv, imul, ineg, point
 from contraction.system import System
 
 

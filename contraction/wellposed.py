@@ -16,11 +16,11 @@ import numpy as np
 
 from contraction.branch_bound import prove_on_box
 from contraction.fixed_metric import extended_box
-from contraction.intervals import _OP_NAMES, DISCONTINUOUS, IntervalFunction, box_args
+from contraction.interval_graph import _OP_NAMES, DISCONTINUOUS, IntervalFunction, box_args
 from contraction.region import Box
 from contraction.system import System
 
-# of the operations that can jump (`intervals.DISCONTINUOUS`), those that jump in one
+# of the operations that can jump (`interval_graph.DISCONTINUOUS`), those that jump in one
 # input only; the others jump in any of theirs
 _JUMPS_IN = {ca.OP_IF_ELSE_ZERO: (0,), ca.OP_COPYSIGN: (1,)}
 
@@ -29,7 +29,7 @@ def state_jump(system: System) -> str | None:
     """Name of an operation of f that may jump in the state, or None.
 
     Taint analysis over f's instructions: a value depends on the state if an input
-    does; an operation from `intervals.DISCONTINUOUS` on such a value may make f
+    does; an operation from `interval_graph.DISCONTINUOUS` on such a value may make f
     discontinuous in x. (Conservative: ``x * sign(x)`` is continuous but refused.)
     """
     fn = ca.Function("wp", [system.x, system.t], [system.f])

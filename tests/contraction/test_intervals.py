@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from contraction.intervals import enclose
+from contraction.interval_graph import enclose
 
 X = ca.SX.sym("x", 2)
 UNARY = [ca.sin, ca.cos, ca.exp, ca.atan, ca.tanh, ca.fabs, lambda a: a**2, lambda a: a**3,
@@ -106,7 +106,7 @@ def test_time_dependence_needs_t_range():
 def test_mean_value_and_taylor_forms_contain_samples(case, taylor):
     """The intersected mean-value / Taylor enclosures must stay sound, including across
     kinks (fabs, fmax), jumps (if_else) and the atan2 branch cut."""
-    from contraction.intervals import MeanValueFunction, box_args
+    from contraction.interval_graph import MeanValueFunction, box_args
 
     e, lo, hi = case
     fn = MeanValueFunction(e, [X], second_order=taylor)
@@ -123,7 +123,7 @@ def test_mean_value_and_taylor_forms_contain_samples(case, taylor):
 
 
 def test_atan2_across_the_cut_with_mean_value_form():
-    from contraction.intervals import MeanValueFunction, box_args
+    from contraction.interval_graph import MeanValueFunction, box_args
 
     e = ca.atan2(X[1], X[0])
     fn = MeanValueFunction(e, [X])
