@@ -115,9 +115,15 @@ def unit_vector(x1: ca.SX, x2: ca.SX) -> ca.SX:
     return ca.vertcat(x1 / r, x2 / r)
 
 
+def von_mises_cos_sin(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of the von Mises centres, correctly rounded: the graph's constants."""
+    return correctly_rounded("cos", c), correctly_rounded("sin", c)
+
+
 def von_mises_features_of_unit(u1: ca.SX, u2: ca.SX, c: np.ndarray, h: np.ndarray) -> ca.SX:
     """`von_mises_features` at the phase given as the unit vector (cos phi, sin phi)."""
-    cosd = u1 * ca.DM(correctly_rounded("cos", c)) + u2 * ca.DM(correctly_rounded("sin", c))
+    cos_c, sin_c = von_mises_cos_sin(c)
+    cosd = u1 * ca.DM(cos_c) + u2 * ca.DM(sin_c)
     e = ca.exp(ca.DM(h) * (cosd - 1.0))
     return e / ca.sum1(e)
 

@@ -199,8 +199,8 @@ class OpenLoopBatch:
     input, looped over the steps by the forcing kernel (`dmp.forcing_kernel`); per variant
     the kernel forms the features at the stage phases, their product with ``a R W^T`` and
     the stage combination, and runs the linear recurrence with the variant's 2 x 2 step
-    matrix. The same RK4 as
-    `dmp.rollout` of each ``primitive.modulate(...)`` (to rounding; tests/test_bench_smoke.py).
+    matrix. The same RK4 as `dmp.rollout` of each ``primitive.modulate(...)`` (to rounding;
+    tests/test_bench_smoke.py).
 
     Parameters
     ----------
@@ -232,18 +232,15 @@ class OpenLoopBatch:
         self._P = np.empty((S, prim.n_phase))
         self._stages = self.kernel.stage_loop(self.raw_step, self._ph0, self._times, self._S,
                                               np.empty((4 * S, 0)), self._P, extra=(self._k,))
-        c, h = openloop.centres(prim)
-        c1, c2 = (c, None) if prim.kind == "discrete" else openloop.cos_sin(c)
         # filled per variant, in place: the prepared calls hold their addresses
         self._MT, self._cst = np.empty((prim.n_basis, n)), np.empty(n)
         self._G, self._r = np.empty((2, 4)), np.empty(4)
         self._v0, self._W, self._Y = np.empty(2 * n), np.empty((S, 2 * n)), np.empty((S, 2 * n))
-        self._keep = (c1, c2, h, np.empty(self.kernel.work_size(prim.n_basis, n)))
         # the band from the weights: a R modulation leaves its row-norm ratio unchanged
-        self._forcing = self.kernel.leaf_forcing(prim.kind, self._S, 0, c1, c2, h, None, 0,
-                                                 self._MT, self._cst, self._G, self._W,
-                                                 self._keep[-1],
-                                                 band=forcing_kernel.band_for(prim.weights))
+        self._forcing = self.kernel.leaf_forcing(
+            prim.kind, self._S, 0, *openloop.kernel_basis(prim), None, 0, self._MT, self._cst,
+            self._G, self._W, np.empty(self.kernel.work_size(prim.n_basis, n)),
+            band=forcing_kernel.band_for(prim.weights))
         self._recurrence = self.kernel.recurrence(self._r, self._v0, self._W, self._Y, S)
 
     def rollout(self, P: np.ndarray) -> np.ndarray:

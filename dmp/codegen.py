@@ -95,21 +95,17 @@ def library_key(fn: ca.Function, flags: tuple[str, ...]) -> str:
     return hashlib.sha256("|".join(parts).encode()).hexdigest()[:32]
 
 
-def _no_compiler_warning(stacklevel: int) -> None:
-    global _warned_no_compiler
-    if not _warned_no_compiler:
-        warnings.warn("cdmp: no C compiler found (gcc/cc/$CC); rolling out on CasADi's "
-                      "virtual machine (slower)", RuntimeWarning, stacklevel=stacklevel + 1)
-        _warned_no_compiler = True
-
-
 def library_path(fn: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path | None:
     """Path of the cached shared library of `fn`, generated and compiled if missing.
 
     Returns None (after one warning per process) when no C compiler exists.
     """
+    global _warned_no_compiler
     if compiler() is None:
-        _no_compiler_warning(stacklevel=3)
+        if not _warned_no_compiler:
+            warnings.warn("cdmp: no C compiler found (gcc/cc/$CC); rolling out on CasADi's "
+                          "virtual machine (slower)", RuntimeWarning, stacklevel=3)
+            _warned_no_compiler = True
         return None
     name = fn.name()
     out = cache_dir() / f"{name}_{library_key(fn, flags)}.so"

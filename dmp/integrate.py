@@ -192,8 +192,8 @@ _open_memo: OrderedDict = OrderedDict()
 
 
 def _open_loop_applies(node) -> bool:
-    return (isinstance(node, Modulated | Parallel | Sequence) and codegen.compiler() is not None
-            and forcing_kernel.load() is not None)
+    # load() is None without a compiler, too
+    return isinstance(node, Modulated | Parallel | Sequence) and forcing_kernel.load() is not None
 
 
 def _open_loop_states(node, dt: float, n_steps: int):

@@ -139,14 +139,11 @@ def _centres(kind: str, n_basis: int, alpha_s: float):
     return c, h
 
 
-def cos_sin(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cos and sin of the rhythmic centres, the very constants of the graph (`dmp.basis`)."""
-    return basis.correctly_rounded("cos", c), basis.correctly_rounded("sin", c)
-
-
-def centres(prim) -> tuple[np.ndarray, np.ndarray]:
-    """The basis centres and widths of `prim`, shape (N,) each (read-only, shared)."""
-    return _centres(prim.kind, prim.n_basis, prim.alpha_s)
+def kernel_basis(prim) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """The forcing kernel's basis constants of `prim`, shape (N,) each: (centres, None,
+    widths) for a discrete primitive, (cos c, sin c, widths) for a rhythmic one."""
+    c, h = _centres(prim.kind, prim.n_basis, prim.alpha_s)
+    return (c, None, h) if prim.kind == "discrete" else (*basis.von_mises_cos_sin(c), h)
 
 
 class OpenLoopRollout:
@@ -174,15 +171,6 @@ class OpenLoopRollout:
         self.n, self.n_steps, self.dt, self.full = node.n_dims, int(n_steps), float(dt), full
         t = ca.SX.sym("t")
         self.terms = leaf_terms(node, t)
-        Ms, cs = [], []
-        for tm in self.terms:
-            lf, p = tm.leaf, tm.leaf.primitive
-            aR = lf.scale * lf.rotation
-            az_bz = p.alpha_z * p.beta_z  # the leaf's own, as `Modulated.input` (equal to 1e-9)
-            Ms.append(aR @ p.weights.T)
-            cs.append(aR @ (az_bz * p.goal) + az_bz * lf.offset)
-        self.M = np.ascontiguousarray(np.hstack(Ms))  # (n, sum N_l)
-        self.C = np.column_stack(cs)  # (n, L)
         y0, z0 = _initial(node, tau, 1.0, 0.0)
         self.ph0 = np.concatenate([tm.leaf.primitive.phase_start(max(tm.start, 0.0),
                                                                  tm.leaf.time_scale)
@@ -206,20 +194,18 @@ class OpenLoopRollout:
         self._r = np.ascontiguousarray(self.R.ravel())
         self._G = np.ascontiguousarray(self.G)
         offsets = np.cumsum([0] + [tm.leaf.primitive.n_phase for tm in self.terms])
-        self._leaf_calls, self._keep = [], []
+        self._leaf_calls = []  # each call keeps its arrays alive
         for i, tm in enumerate(self.terms):
-            p = tm.leaf.primitive
-            c, h = centres(p)
-            c1, c2 = (c, None) if p.kind == "discrete" else cos_sin(c)
-            MT = np.ascontiguousarray(Ms[i].T)
-            cst = np.ascontiguousarray(cs[i], dtype=float)
-            work = np.empty(self.kernel.work_size(p.n_basis, self.n))
+            lf, p = tm.leaf, tm.leaf.primitive
+            aR = lf.scale * lf.rotation
+            az_bz = p.alpha_z * p.beta_z  # the leaf's own, as `Modulated.input` (equal to 1e-9)
+            MT = np.ascontiguousarray(p.weights @ aR.T)  # (a R W^T)^T, (N, n)
+            cst = np.ascontiguousarray(aR @ (az_bz * p.goal) + az_bz * lf.offset, dtype=float)
             # a leaf whose coefficient is the constant 1 (no weight, no window) needs none
             unit = bool(ca.is_equal(tm.coef, ca.SX(1.0)))
-            self._keep.append((c1, c2, h, MT, cst, work))
             self._leaf_calls.append(self.kernel.leaf_forcing(
-                p.kind, self._S, int(offsets[i]), c1, c2, h, None if unit else self._C, i,
-                MT, cst, self._G, self._W, work))
+                p.kind, self._S, int(offsets[i]), *kernel_basis(p), None if unit else self._C,
+                i, MT, cst, self._G, self._W, np.empty(self.kernel.work_size(p.n_basis, self.n))))
         self._recurrence = self.kernel.recurrence(self._r, self._v_in, self._W, self._Y, B)
         self.Y = self.phases = None
 
