@@ -21,6 +21,11 @@ def _num(v):
     return v if math.isfinite(v) else ("inf" if v > 0 else "-inf")
 
 
+def _exact_text(q) -> str:
+    """A claim as the exact rational it is ("1/10"): a float would round it."""
+    return f"{q.numerator}/{q.denominator}"
+
+
 def plan_binding(node) -> dict:
     """Canonical dict of a combination tree (floats exact via repr in JSON)."""
     if isinstance(node, Modulated):
@@ -68,7 +73,8 @@ def general_binding(problem) -> dict:
             "dynamics": dict(problem.dynamics_text), "region": problem.region.to_dict(),
             "time": None if problem.t_range is None else [_num(v) for v in problem.t_range],
             "property": problem.property,
-            "metric": problem.metric_text, "rate": problem.rate,
+            "metric": problem.metric_text,
+            "rate": None if problem.rate is None else _exact_text(problem.rate),
             "options": {k: getattr(problem, k) for k in ("method", "cond_bound", "budget",
                                                          "degree")}}
 

@@ -14,8 +14,12 @@ arithmetic or interval (arb) enclosures:
   stored region by interval bisection (`contraction.rate_cells`), the metric's
   positive definiteness included.
 
-Verdicts: "valid", "invalid" (something does not re-prove, or a field was
-edited), "stale" (the spec or a primitive changed after certification).
+Verdicts: "valid" (everything re-proves, and the claim re-read from the spec
+holds), "not certified" (the file honestly says it certifies nothing: refuted or
+not proven), "invalid" (something does not re-prove, a field contradicts what is
+re-proven, or the file was edited), "stale" (the spec or a primitive changed
+after certification). The verdict is derived from what is re-proven; the file's
+own `status`, `claim_rate` and `claim_holds` are only compared with it.
 """
 
 from __future__ import annotations
@@ -28,11 +32,12 @@ from pathlib import Path
 
 from certificates.binding import binding_hash, dmp_binding, general_binding, sealed
 from contraction.errors import InputError
-from contraction.exact import eigen_bounds, is_positive_definite
+from contraction.exact import eigen_bounds, is_positive_definite, rate_text
 from dmp.options import annuli
 
 FORMAT, VERSION = "cdmp-certificate", 2
-VALID, INVALID, STALE = "valid", "invalid", "stale"
+VALID, INVALID, STALE, NOT_CERTIFIED = "valid", "invalid", "stale", "not certified"
+STATUSES = ("certified", "not certified", "refuted")  # what `cdmp verify` writes
 
 
 @dataclass
@@ -128,9 +133,19 @@ def check_file(cert_path, spec=None) -> Verdict:
         binding = doc.get("binding")
         if not isinstance(binding, dict) or binding_hash(binding) != doc.get("binding_hash"):
             raise _Invalid("the binding or its hash was edited")
-        if doc.get("status") != "certified":
-            raise _Invalid(f"the certificate does not claim 'certified' (status "
-                           f"{doc.get('status')!r})")
+        status = doc.get("status")
+        if status not in STATUSES:
+            raise _Invalid(f"unknown status {str(status)[:40]!r}")
+        if status != "certified":
+            # nothing is claimed, so nothing needs re-proving: an honest refusal, which
+            # `cdmp verify` always writes with its reason and never with a holding claim
+            if not isinstance(doc.get("reason"), str) or not doc["reason"].strip() or \
+                    doc.get("claim_holds") is True:
+                raise _Invalid(f"status {status!r} without a reason, or with a claim that "
+                               "holds: not as cdmp verify writes it")
+            v.status = NOT_CERTIFIED
+            v.reasons.append(f"the certificate says {status!r}: {str(doc.get('reason'))[:300]}")
+            return v
         path = _spec_path(doc, cert_path, spec)
         if doc["kind"] == "dmp":
             _check_dmp(doc, path, v)
@@ -142,6 +157,13 @@ def check_file(cert_path, spec=None) -> Verdict:
     except InputError as err:  # the spec (or a demo) no longer loads: changed since
         v.status = STALE
         v.reasons.append(f"the spec or a file it names changed: {err}")
+    except (ArithmeticError, ValueError, TypeError, KeyError, IndexError, AttributeError,
+            RecursionError, MemoryError, NotImplementedError, RuntimeError) as err:
+        # a file that makes the re-proof fail in an unforeseen way proves nothing; the
+        # gate goes on with the next certificate
+        v.status = INVALID
+        v.reasons.append(f"could not be re-checked ({type(err).__name__}: "
+                         f"{' '.join(str(err).split())[:200]})")
     return v
 
 
@@ -361,6 +383,23 @@ def _sha256(path) -> str:
 
 
 # --- general systems ----------------------------------------------------------------------
+def _claim_matches(doc, claim: Fraction | None, rate: Fraction) -> None:
+    """The claim is the spec's (re-read), never the file's: it must be reached by the
+    stored rate, which is then re-proven; the file's claim fields must agree."""
+    if claim is None:
+        if doc.get("claim_rate") is not None or doc.get("claim_holds") is not None:
+            raise _Invalid("the certificate states a claim the spec does not make")
+        return
+    if rate < claim:
+        raise _Invalid(f"the spec claims rate {rate_text(claim)}, but the certificate's "
+                       f"rate {rate_text(rate)} is below it: the claim is "
+                       "not proven, whatever the file's status says")
+    stored = doc.get("claim_rate")
+    if stored is None or _frac(stored) != claim or doc.get("claim_holds") is not True:
+        raise _Invalid("the certificate's claim fields differ from the spec's claim "
+                       f"{claim}")
+
+
 def _check_general(doc, spec_path: Path, v: Verdict) -> None:
     from certificates.general import load_general_spec
 
@@ -372,6 +411,7 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
     from contraction.fixed_metric import certify_fixed_metric, exact_constant_rate
 
     rate = _frac(doc.get("rate"))
+    _claim_matches(doc, problem.rate, rate)
     metric = doc.get("metric")
     sysm, region = problem.system, problem.region
     if doc.get("region") != region.to_dict():

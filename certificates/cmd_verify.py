@@ -23,6 +23,7 @@ from certificates.atomic import write_text_atomic
 from certificates.errors import InputError
 from certificates.general import GeneralProblem, general_problem_from_mapping
 from certificates.validate import load_mapping
+from contraction.exact import rate_text
 
 NAME = "verify"
 HELP = ("prove contraction (or transverse contraction) of a spec over its region; "
@@ -220,16 +221,12 @@ def summarize(cert, problem: GeneralProblem) -> dict:
         # A claim holds only if the run is certified, the proven rate reaches the
         # claim (exactly, as written in decimal), and the verifier does not deny it.
         # The verifier saying "holds" with a smaller proven rate is inconsistent: no.
-        reaches = rate is not None and Fraction(rate) >= _as_fraction(problem.rate)
-        out["claim_rate"] = problem.rate
+        reaches = rate is not None and Fraction(rate) >= problem.rate
+        out["claim_rate"] = float(problem.rate)
+        out["claim_rate_exact"] = _exact(problem.rate)
         out["claim_holds"] = certified and reaches and cert.claim_holds is not False
     out["ok"] = certified and (not claimed or out["claim_holds"])
     return out
-
-
-def _as_fraction(v) -> Fraction:
-    """Exact value of a spec number as written in decimal (0.4 -> 2/5)."""
-    return Fraction(repr(v)) if isinstance(v, float) else Fraction(v)
 
 
 def _exact(v) -> str:
@@ -302,7 +299,7 @@ def _headline(s: dict) -> str:
 def _print_human(s: dict) -> None:
     lines = ["region: " + ", ".join(_region_lines(s))]
     if "claim_rate" in s:
-        lines.append(f"claim: rate {_fmt(s['claim_rate'])} "
+        lines.append(f"claim: rate {rate_text(Fraction(s['claim_rate_exact']))} "
                      f"{'holds' if s['claim_holds'] else 'NOT proven'}")
     if s["reason"]:
         lines.append(f"reason: {s['reason']}")

@@ -60,14 +60,10 @@ def check_item(item: str, kind: str) -> Row:
         v = check_file(cert, path)
     except InputError as err:  # the certificate file itself is unreadable
         return Row(item, kind, "invalid", str(err))
-    status = v.status
-    if status == "invalid":
-        try:
-            if json.loads(cert.read_text()).get("status") == "refuted":
-                status = "refuted"
-        except (OSError, ValueError):
-            pass
-    return Row(item, kind, status, "; ".join(v.reasons))
+    except Exception as err:  # noqa: BLE001 - one broken item must not hide the others
+        return Row(item, kind, "error", f"the check failed ({type(err).__name__}: "
+                   f"{' '.join(str(err).split())[:200]})")
+    return Row(item, kind, v.status, "; ".join(v.reasons))
 
 
 def run_gate(root: Path, jobs: int = 1, scheduler: str | None = None,

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass, field
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,7 @@ from certificates.errors import InputError
 from certificates.expr import check_name, parse_expression, to_sympy
 from certificates.validate import (
     check_keys,
+    exact_number,
     join,
     key_text,
     load_mapping,
@@ -71,8 +73,9 @@ class GeneralProblem:
     property : {"contraction", "transverse_contraction"}
     metric : casadi.SX of shape (n, n) or None
         Given metric, symmetric, an expression in ``system.x`` only.
-    rate : float or None
-        Claimed rate (> 0).
+    rate : Fraction or None
+        Claimed rate (> 0), exactly the decimal the spec wrote (never rounded: a
+        claim 1e-13 above the truth is a different, false, claim).
     source : str
         Spec file path.
     names : tuple of str, length n
@@ -95,7 +98,7 @@ class GeneralProblem:
     region: Box
     property: str
     metric: ca.SX | None
-    rate: float | None
+    rate: Fraction | None
     source: str
     names: tuple[str, ...]
     parameters: dict[str, float]
@@ -146,7 +149,7 @@ def general_problem_from_mapping(data: dict, source: str) -> GeneralProblem:
         metric, metric_text = _metric(source, data["metric"], states, params, x, region)
     rate = None
     if "rate" in data:
-        rate = number(source, "rate", data["rate"], lo=0.0, lo_open=True)
+        rate = exact_number(source, "rate", data["rate"], lo=0.0, lo_open=True)
     opts = _options(source, data.get("options", {}), has_metric=metric is not None)
     return GeneralProblem(
         system=system, region=region, property=prop, metric=metric, rate=rate, source=source,

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import json
 import math
+from decimal import Decimal, InvalidOperation
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +38,60 @@ def _construct_mapping(loader, node, deep=False):
     return loader.construct_mapping(node, deep)
 
 
+class SpecFloat(float):
+    """A float read from a spec file that keeps the text it was written as.
+
+    A spec's numbers are the decimals its author wrote: a claimed rate of
+    1.0000000000001, or 1.00000000000000000001 (which no float distinguishes from
+    1), is compared exactly, never through the nearest float (`exact_value`).
+    """
+
+    text: str
+
+    def __new__(cls, value: float, text: str):
+        obj = super().__new__(cls, value)
+        obj.text = text
+        return obj
+
+    def __reduce__(self):  # pickles (process pools) as itself
+        return (SpecFloat, (float(self), self.text))
+
+
+def _construct_float(loader, node):
+    value = yaml.constructor.SafeConstructor.construct_yaml_float(loader, node)
+    return SpecFloat(value, str(node.value))
+
+
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+_StrictLoader.add_constructor("tag:yaml.org,2002:float", _construct_float)
+
+
+def _json_float(text: str) -> SpecFloat:
+    return SpecFloat(float(text), text)
+
+
+def exact_value(value: int | float) -> Fraction:
+    """The exact rational a spec number stands for: the decimal as written.
+
+    A `SpecFloat` is read from its text (``0.1 -> 1/10``, ``1e-3 -> 1/1000``); a
+    plain float (built in Python, not read from a file) is its shortest repr,
+    the decimal Python prints for it. Infinite or NaN values raise ValueError.
+    """
+    if isinstance(value, bool):
+        raise ValueError("a boolean is not a number")
+    if isinstance(value, int):
+        return Fraction(value)
+    text = getattr(value, "text", None)
+    if text is not None:
+        try:
+            d = Decimal(text.replace("_", "").strip())
+        except InvalidOperation:
+            d = None  # YAML 1.1 sexagesimal (1:30.5) and the like: the float is exact there
+        if d is not None and d.is_finite():
+            return Fraction(d)
+    if not math.isfinite(value):
+        raise ValueError(f"{value} is not a finite number")
+    return Fraction(repr(float(value)))
 
 
 def load_mapping(path: str | Path) -> dict:
@@ -52,7 +107,7 @@ def load_mapping(path: str | Path) -> dict:
         raise InputError(path, "", f"cannot read file ({err.__class__.__name__})") from None
     try:
         if path.suffix.lower() == ".json":
-            data = json.loads(text)
+            data = json.loads(text, parse_float=_json_float)
         else:
             data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (SafeLoader subclass)
     except (yaml.YAMLError, json.JSONDecodeError, RecursionError) as err:
@@ -157,6 +212,12 @@ def string(src, field: str, value: Any, choices: tuple[str, ...] | None = None) 
     if choices is not None and value not in choices:
         raise InputError(src, field, f"expected one of {list(choices)}, got {value!r}")
     return value
+
+
+def exact_number(src, field: str, value: Any, **bounds) -> Fraction:
+    """`number`'s checks, then the exact decimal the file wrote (`exact_value`)."""
+    number(src, field, value, **bounds)
+    return exact_value(value)
 
 
 def number_list(src, field: str, value: Any, length: int | None = None, **bounds) -> list[float]:

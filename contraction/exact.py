@@ -13,6 +13,27 @@ from fractions import Fraction
 import numpy as np
 
 
+def rate_text(q: Fraction) -> str:
+    """A rate for a message, never rounded out of recognition: its shortest decimal
+    when that is exactly it (``1.0000000000001``), else that decimal and the exact
+    rational (a claim 1e-20 above 1 does not print as 1)."""
+    try:
+        r = repr(float(q))
+    except OverflowError:
+        return str(q)
+    if Fraction(r) == q:
+        return r
+    d, k = q.denominator, 0
+    while d % 10 == 0 or d % 5 == 0 or d % 2 == 0:
+        d //= 10 if d % 10 == 0 else (5 if d % 5 == 0 else 2)
+        k += 1
+    if d == 1 and k <= 60:  # a decimal (as a spec writes it): print it digit for digit
+        digits = str(abs(q.numerator) * 10**k // q.denominator).rjust(k + 1, "0")
+        text = (digits[:-k] + "." + digits[-k:]).rstrip("0").rstrip(".")
+        return ("-" if q < 0 else "") + text
+    return f"{r} (exactly {q.numerator}/{q.denominator})"
+
+
 def to_dyadic(v: float, bits: int = 30) -> Fraction:
     """Round v to a dyadic rational with `bits` significant bits (0 stays 0)."""
     v = float(v)

@@ -9,12 +9,21 @@ import casadi as ca
 import numpy as np
 
 from contraction.certificate import CERTIFIED, NOT_CERTIFIED, REFUTED, Certificate
+from contraction.exact import rate_text
 from contraction.fixed_metric import certify_fixed_metric, exact_constant_rate, extended_box
 from contraction.invariance import prove_forward_invariant, prove_no_equilibrium
 from contraction.prove import sample_points
 from contraction.region import Box
 from contraction.system import System
 from contraction.wellposed import field_problem
+
+
+def exact_claim(rate) -> Fraction:
+    """A claimed rate as an exact rational, never rounded (a claim 1e-13 above the truth
+    is a false claim, not a true one). A float is its exact binary value."""
+    if isinstance(rate, bool):
+        raise TypeError("a claimed rate is a number, not a boolean")
+    return Fraction(rate)
 
 
 def check_metric(system: System, region: Box, metric: ca.SX, property: str = "contraction",
@@ -44,7 +53,7 @@ def check_metric(system: System, region: Box, metric: ca.SX, property: str = "co
     t0 = time.perf_counter()
     metric = ca.SX(metric)
     n = system.n
-    claim = None if claimed_rate is None else Fraction(claimed_rate).limit_denominator(10**12)
+    claim = None if claimed_rate is None else exact_claim(claimed_rate)
     base = dict(property=property, region=region.to_dict(),
                 metric=system.expression_strings(metric), method="given-metric",
                 claim_rate=claim)
@@ -116,7 +125,7 @@ def check_metric(system: System, region: Box, metric: ca.SX, property: str = "co
         if sampled < float(claim) and ev.refutes(worst, claim):
             checks.append("refutation proven at the worst point (interval arithmetic)")
             return Certificate(status=REFUTED, rate=bound, claim_holds=False,
-                               reason=f"claimed rate {float(claim):.6g} is violated at the "
+                               reason=f"claimed rate {rate_text(claim)} is violated at the "
                                       f"point {np.round(worst, 6).tolist()} (rate there "
                                       f"{sampled:.6g}; proven with intervals)", **base,
                                **common)
@@ -130,7 +139,7 @@ def check_metric(system: System, region: Box, metric: ca.SX, property: str = "co
                                       f"{float(bound):.6g} is not positive (no contraction)",
                                **base, **common)
         why = ("no rigorous bound on some cell" if bound is None else
-               f"proven bound {float(bound):.6g} is below the claim {float(claim):.6g}")
+               f"proven bound {float(bound):.6g} is below the claim {rate_text(claim)}")
         return Certificate(status=NOT_CERTIFIED, rate=bound, claim_holds=False,
                            reason=why + (" (budget exhausted)" if res.exhausted else ""),
                            **base, **common)

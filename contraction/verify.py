@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 import casadi as ca
 
 from contraction.certificate import CERTIFIED, NOT_CERTIFIED, PROPERTIES, Certificate
-from contraction.given_metric import check_metric
+from contraction.exact import rate_text
+from contraction.given_metric import check_metric, exact_claim
 from contraction.prove import prove_contraction, prove_transverse
 from contraction.region import Box
 from contraction.system import System
@@ -24,13 +23,13 @@ def _with_claim(cert: Certificate, rate) -> Certificate:
     """Attach a claimed rate (any metric) to a search result."""
     if rate is None:
         return cert
-    claim = Fraction(rate).limit_denominator(10**12)
+    claim = exact_claim(rate)
     cert.claim_rate = claim
     cert.claim_holds = cert.certified and cert.rate >= claim
     if cert.certified and not cert.claim_holds:
         cert.status = NOT_CERTIFIED
         cert.reason = (f"best proven rate {float(cert.rate):.6g} is below the claimed "
-                       f"rate {float(claim):.6g}")
+                       f"rate {rate_text(claim)}")
     return cert
 
 
@@ -50,8 +49,9 @@ def verify(system: System, region: Box, property: str = "contraction", *,
     property : {"contraction", "transverse_contraction"}
     metric : casadi.SX (n, n), optional
         Metric to check (expression in system.x, system.t).
-    rate : float, optional
-        Claimed rate.
+    rate : Fraction, int or float, optional
+        Claimed rate, taken exactly (a float is its exact binary value: pass a
+        Fraction for a decimal such as 1/10).
     method : {"auto", "constant", "sos", "given"}
     cond_bound : float, optional
         Bound on cond(M) for the constant-metric search.

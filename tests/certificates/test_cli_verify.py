@@ -144,7 +144,7 @@ def test_claim_decides_the_exit_code(main, capsys, fake, tmp_path, holds, rate, 
     code, s, _ = run_json(main, capsys, write(tmp_path, linear(rate=0.4)))
     assert code == expect_code
     assert s["claim_holds"] is expect_holds and s["claim_rate"] == 0.4
-    assert fake.calls[0]["rate"] == 0.4
+    assert fake.calls[0]["rate"] == Fraction(2, 5)  # the decimal as written, exactly
 
 
 def test_refuted_claim_is_never_ok(main, capsys, fake, tmp_path):

@@ -2,6 +2,7 @@
 
 import copy
 import math
+from fractions import Fraction
 from pathlib import Path
 
 import casadi as ca
@@ -81,7 +82,7 @@ def test_hopf_spec_loads_with_states_in_order_and_parameters_substituted(tmp_pat
     assert p.region.lower == (0.5, 0.0) and p.region.upper == (2.0, 6.283185307179586)
     assert p.region.periodic == (1,)
     assert p.property == "transverse_contraction"
-    assert p.rate == 0.4
+    assert p.rate == Fraction(2, 5)  # exactly the decimal written, not the float 0.4
     assert (p.method, p.cond_bound, p.budget, p.degree) == ("given", 100.0, 50, 2)
     assert p.t_range is None and p.system.is_autonomous
 
