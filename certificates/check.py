@@ -32,7 +32,7 @@ from pathlib import Path
 
 from certificates.binding import binding_hash, dmp_binding, general_binding, sealed
 from contraction.errors import InputError
-from contraction.exact import eigen_bounds, is_positive_definite, rate_text
+from contraction.exact import eigen_bounds, is_positive_definite, rate_text, to_float
 from dmp.options import annuli
 
 FORMAT, VERSION = "cdmp-certificate", 2
@@ -370,7 +370,7 @@ def _cond_at_least(stored, blocks, what) -> None:
             raise _Invalid(f"{what}: metric not positive definite")
         los.append(scale * lo)
         his.append(scale * hi)
-    bound = float(max(his) / min(los))
+    bound = to_float(max(his) / min(los))
     cond = stored.get("cond")
     if isinstance(cond, bool) or not isinstance(cond, int | float) or cond < bound:
         raise _Invalid(f"{what}: stored cond(M) {cond} is below the recomputed bound {bound:.6g}")
@@ -425,40 +425,23 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
     why = field_problem(sysm, region, problem.t_range)
     if why is not None:
         raise _Invalid(why)
-    if problem.metric is not None:
-        M = problem.metric  # a claim about the spec's own metric: re-prove that one
-        if metric != sysm.expression_strings(M):
-            raise _Invalid("stored metric differs from the spec's metric")
-    elif isinstance(metric, list) and metric and isinstance(metric[0], list) and \
-            isinstance(metric[0][0], dict):
-        M = _fmat(metric)
-        if not is_positive_definite(M):
-            raise _Invalid("stored metric is not positive definite")
-        _cond_at_least(doc, [(M, Fraction(1))], "metric")
-    elif isinstance(metric, list) and metric and isinstance(metric[0], list) and \
-            isinstance(metric[0][0], str):
-        import casadi as ca
-
-        from certificates.expr import parse_expression
-
-        names = {n: sysm.x[i] for i, n in enumerate(problem.names)}
-        try:
-            M = ca.vertcat(*[ca.horzcat(*[parse_expression(e, names, source="certificate",
-                                                           field="metric") for e in row])
-                             for row in metric])
-        except InputError as err:
-            raise _Invalid(f"stored metric does not parse: {err}") from None
-        if M.shape != (sysm.n, sysm.n):
-            raise _Invalid("stored metric has the wrong shape")
-    else:
-        raise _Invalid("certificate has no metric to re-check")
     prop = doc.get("property")
     if prop != problem.property:
         raise _Invalid("stored property differs from the spec's")
     sos = (doc.get("extra") or {}).get("sos")
-    if doc.get("method") == "sos" and isinstance(sos, dict):
+    if problem.metric is not None:
+        M = problem.metric_written  # a claim about the spec's own metric: re-prove that one
+        if metric != sysm.expression_strings(M):
+            raise _Invalid("stored metric differs from the spec's metric")
+        from contraction.periodic import periodicity_problem
+
+        why = periodicity_problem(sysm, region, M)
+        if why is not None:
+            raise _Invalid(why)
+    elif doc.get("method") == "sos" and isinstance(sos, dict):
         # polynomial identities re-proven exactly (rational Gram matrices, LDL^T): exact
-        # where intervals could only approach a tight rate
+        # where intervals could only approach a tight rate. The metric is exact rational
+        # text, read by the SOS checker's own exact parser (no spec-literal limits).
         from contraction._sos_check import check_sos_certificate
 
         ok, checks, reason = check_sos_certificate(sysm, region, metric, rate, sos,
@@ -467,6 +450,17 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
             raise _Invalid(f"SOS certificate does not re-check exactly: {reason}")
         v.checks += list(checks)
         return
+    elif isinstance(metric, list) and metric and isinstance(metric[0], list) and \
+            isinstance(metric[0][0], dict):
+        M = _fmat(metric)
+        if not is_positive_definite(M):
+            raise _Invalid("stored metric is not positive definite")
+        _cond_at_least(doc, [(M, Fraction(1))], "metric")
+    else:
+        # cdmp verify writes a state-dependent metric only with its SOS proof, or as the
+        # spec's own metric; anything else is not something this checker re-proves
+        raise _Invalid("certificate has no metric this checker re-proves (a constant "
+                       "rational matrix, the spec's metric, or an SOS certificate)")
     exact = exact_constant_rate(sysm, M, rate) if prop == "contraction" else None
     if exact is True:
         v.checks.append(f"rate {float(rate):.6g} re-proven exactly (constant J and M)")

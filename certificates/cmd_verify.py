@@ -42,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "DIR/report.md with DIR/report_files/*.png")
     parser.add_argument("--json", action="store_true",
                         help="print a machine-readable summary on stdout")
+    parser.add_argument("--timeout", type=float, metavar="SECONDS", default=None,
+                        help="give up after SECONDS of wall-clock time: not certified "
+                             "(exit 1), nothing written")
     parser.add_argument("--cross-check", action="store_true",
                         help="DMP specs with at most 3 primitives: also prove the whole "
                              "composed system with the general verifier and compare "
@@ -49,6 +52,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from contraction.deadline import TimeExpired, within
+
+    timeout = getattr(args, "timeout", None)
+    if timeout is not None and not (0 < timeout < 1e9):
+        raise InputError("command line", "--timeout", f"expected seconds > 0, got {timeout:g}")
+    if timeout is None:
+        return _run(args)
+    message = (f"cdmp: {args.spec}: not certified: timed out after {timeout:g} s "
+               "(--timeout); nothing was written")
+    # a solver inside one long native call sees its own time limit only between
+    # iterations; past a grace period the process stops (outputs are written
+    # atomically at the very end, so nothing is left half-written)
+    import threading
+
+    def _stop():
+        print(message, file=sys.stderr, flush=True)
+        os._exit(1)
+
+    watchdog = threading.Timer(timeout + max(2.0, 0.1 * timeout), _stop)
+    watchdog.daemon = True
+    watchdog.start()
+    try:
+        with within(timeout):
+            return _run(args)
+    except TimeExpired:
+        print(message, file=sys.stderr)
+        return 1
+    finally:
+        watchdog.cancel()
+
+
+def _run(args: argparse.Namespace) -> int:
     path = Path(args.spec)
     _check_outputs(args)
     if path.suffix.lower() == ".json":  # a primitive file: certify it on its own
@@ -59,12 +94,31 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(path, "", "--cross-check applies to DMP composition specs, not "
                              "to general-system specs")
         digest = _file_sha256(path)  # of the spec as loaded, before the (long) proof
-        return verify_general(general_problem_from_mapping(data, str(path)), args,
-                              spec_sha256=digest)
+        problem = general_problem_from_mapping(data, str(path))
+        _check_sos_size(problem)
+        return verify_general(problem, args, spec_sha256=digest)
     if "plan" in data or "primitives" in data:
         return _verify_dmp(path, args)
     raise InputError(path, "", "expected a general-system spec (top-level key 'system') or a "
                      "DMP composition spec (keys 'primitives', 'plan')")
+
+
+def _check_sos_size(problem: GeneralProblem) -> None:
+    """Refuse, before building it, an SOS program that cannot fit (exit 2)."""
+    if problem.method not in ("auto", "sos") or problem.metric is not None:
+        return
+    from contraction._sos_program import MEMORY_LIMIT
+    from contraction.sos import program_estimate
+
+    degree = 2 if problem.degree is None else problem.degree
+    est = program_estimate(problem.system, problem.region, problem.property, degree)
+    if est is not None and est[1] > MEMORY_LIMIT:
+        sides, need = est
+        raise InputError(problem.source, "options.degree",
+                         f"expected a smaller degree: the degree-{degree} SOS program has "
+                         f"PSD blocks up to {max(sides)}x{max(sides)} and needs about "
+                         f"{need / 1e9:.0f} GB, more than the limit "
+                         f"{MEMORY_LIMIT / 1e9:.0f} GB")
 
 
 def _check_outputs(args) -> None:
@@ -124,7 +178,7 @@ def verify_general(problem: GeneralProblem, args, spec_sha256: str | None = None
         print("cdmp: error: this installation has no contraction.verify; nothing was "
               "verified", file=sys.stderr)
         return 1
-    kwargs: dict[str, Any] = {"metric": problem.metric, "rate": problem.rate,
+    kwargs: dict[str, Any] = {"metric": problem.metric_written, "rate": problem.rate,
                               "method": problem.method, "t_range": problem.t_range}
     accepted = _accepted_kwargs(verify)
     warnings = []

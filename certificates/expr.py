@@ -16,6 +16,15 @@ Grammar (Python syntax, restricted)::
 One walker, two backends: `parse_expression` builds a CasADi SX graph (what the
 verifier works on), `to_sympy` builds a SymPy expression (reports, symbolic
 checks). Both accept exactly the same language because they share the walker.
+
+Numbers mean what they say: a literal is the decimal as written (``0.1`` is 1/10,
+read from the source text, not from the float), and the walker folds every
+subexpression of constants exactly (SymPy). With a `ConstantPool`, the CasADi
+backend emits each folded constant as a parameter symbol, so CasADi never folds
+(and rounds) constants itself, and records the domain condition of every
+operation that needs one (`sqrt`, `log`, division, powers, `asin`, `acos`,
+`tan`) on its operand as written: ``sqrt(x)*sqrt(x)`` requires x >= 0 even
+though CasADi simplifies the product to ``x``.
 """
 
 from __future__ import annotations
@@ -25,13 +34,16 @@ import keyword
 import math
 import warnings
 from collections.abc import Callable, Iterable, Mapping
+from decimal import Decimal, InvalidOperation
+from fractions import Fraction
 from typing import Any
 
 import casadi as ca
 import sympy
 
 from certificates.errors import InputError
-from certificates.validate import key_text, show  # noqa: F401  (re-exported for callers)
+from certificates.exact_constants import ConstantError, ConstantPool
+from certificates.validate import exact_value, key_text, show  # noqa: F401  (re-exported for callers)
 
 MAX_LENGTH = 10_000  # characters of one expression
 MAX_DEPTH = 100  # nesting depth of the syntax tree
@@ -77,10 +89,16 @@ class _Reject(Exception):
 
 
 class _CasadiBackend:
-    """Builds a CasADi SX expression; names map to given SX values."""
+    """Builds a CasADi SX expression; names map to given SX values.
 
-    def __init__(self, symbols: Mapping[str, ca.SX]):
+    With a `ConstantPool`, constants become the pool's parameter symbols and domain
+    conditions are recorded there; without one, constants are floats.
+    """
+
+    def __init__(self, symbols: Mapping[str, ca.SX], pool: ConstantPool | None = None,
+                 field: str = ""):
         self.symbols = symbols
+        self.pool, self.field = pool, field
         self.funcs: dict[str, Callable] = {
             "sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "asin": ca.asin, "acos": ca.acos,
             "atan": ca.atan, "atan2": ca.atan2, "sinh": ca.sinh, "cosh": ca.cosh,
@@ -88,13 +106,45 @@ class _CasadiBackend:
             "min": ca.fmin, "max": ca.fmax,
         }
 
-    def number(self, value: float) -> ca.SX:
-        return ca.SX(value)
+    def constant(self, value) -> ca.SX:
+        """The exact real `value` (a SymPy number) as a graph node."""
+        if self.pool is None:
+            return ca.SX(float(value))
+        try:
+            return self.pool.symbol(value)
+        except ConstantError as err:
+            raise _Reject(str(err)) from None
 
     def name(self, name: str) -> ca.SX:
-        if name in CONSTANTS:
-            return ca.SX(CONSTANTS[name])
         return self.symbols[name]
+
+    def require(self, kind: str, arg: ca.SX, op: str) -> None:
+        if self.pool is not None:
+            self.pool.require(kind, arg, f"{op} in {self.field}" if self.field else op)
+
+    def power(self, a: ca.SX, b: ca.SX, exponent) -> ca.SX:
+        """a**b; `exponent` is b's exact value when b is a constant (else None)."""
+        if exponent is not None and exponent.is_Integer:
+            if exponent < 0:
+                self.require("nonzero", a, "a negative power")
+            return a ** int(exponent)  # a constant integer exponent: also for a < 0
+        if exponent is None or exponent < 0:
+            self.require("pos", a, "a power" if exponent is not None
+                         else "a power with a variable exponent")
+        else:
+            self.require("nonneg", a, "a fractional power")
+        return a ** b
+
+    def call(self, fname: str, args: list[ca.SX]) -> None:
+        """Record the domain condition of function `fname` on its arguments."""
+        if fname == "sqrt":
+            self.require("nonneg", args[0], "sqrt")
+        elif fname == "log":
+            self.require("pos", args[0], "log")
+        elif fname in ("asin", "acos"):
+            self.require("unit", args[0], fname)
+        elif fname == "tan":
+            self.require("nonzero", ca.cos(args[0]), "tan")
 
     def check(self, value: ca.SX, node: ast.AST) -> ca.SX:
         # CasADi folds constants (x - x -> 0, x/0 -> inf); a non-finite constant
@@ -117,17 +167,22 @@ class _SympyBackend:
             "sqrt": sympy.sqrt, "abs": sympy.Abs, "min": sympy.Min, "max": sympy.Max,
         }
 
-    def number(self, value: float | int):
-        if isinstance(value, int):
-            return sympy.Integer(value)
-        return sympy.Rational(repr(value)) if self.rational else sympy.Float(value)
+    def constant(self, value):
+        if self.rational or value.is_Integer or not value.is_Rational:
+            return value
+        return sympy.Float(value, 17)
 
     def name(self, name: str):
-        if name == "pi":
-            return sympy.pi
-        if name == "e":
-            return sympy.E
         return self.symbols[name]
+
+    def require(self, kind, arg, op) -> None:
+        pass
+
+    def power(self, a, b, exponent):
+        return a ** b
+
+    def call(self, fname, args) -> None:
+        pass
 
     def check(self, value, node: ast.AST):
         if value.has(sympy.zoo, sympy.oo, -sympy.oo, sympy.nan):
@@ -135,31 +190,56 @@ class _SympyBackend:
         return value
 
 
-def _const_pow(a: float, b: float) -> float:
-    r = a ** b
-    if isinstance(r, complex):
-        raise ValueError("complex")
-    return r
-
-
-_CONST_OPS: dict[type, Callable[[float, float], float]] = {
+_CONST_OPS: dict[type, Callable] = {
     ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b,
-    ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b, ast.Pow: _const_pow,
+    ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b, ast.Pow: lambda a, b: a**b,
 }
+_SYMPY_FUNCTIONS = {
+    "sin": sympy.sin, "cos": sympy.cos, "tan": sympy.tan, "asin": sympy.asin,
+    "acos": sympy.acos, "atan": sympy.atan, "atan2": sympy.atan2, "sinh": sympy.sinh,
+    "cosh": sympy.cosh, "tanh": sympy.tanh, "exp": sympy.exp, "log": sympy.log,
+    "sqrt": sympy.sqrt, "abs": sympy.Abs, "min": sympy.Min, "max": sympy.Max,
+}
+SYMPY_CONSTANTS = {"pi": sympy.pi, "e": sympy.E}
+MAX_CONST_BITS = 1 << 16  # bits of a folded rational constant (numerator + denominator)
+
+
+def _const_bits(q) -> int:
+    return int(q.p).bit_length() + int(q.q).bit_length() if q.is_Rational else 0
+
+
+def literal_value(text: str | None, value: int | float):
+    """The exact value of a literal: its decimal text when known, else the number."""
+    if isinstance(value, int):
+        return sympy.Integer(value)
+    if text is not None:
+        try:
+            q = Fraction(Decimal(text.replace("_", "")))
+        except (InvalidOperation, ValueError):
+            q = None
+        if q is not None:
+            return sympy.Rational(q.numerator, q.denominator)
+    f = exact_value(value)
+    return sympy.Rational(f.numerator, f.denominator)
 
 
 class _Walker:
     """Walks a syntax tree with the whitelist; the backend builds the result.
 
-    Every visit returns ``(value, const)`` where `const` is the float value of a
-    subtree made only of literals (None otherwise). Constants are folded in
-    plain floats so that absurd literals and exponents are caught before any
-    backend sees them.
+    Every visit returns ``(value, const)`` where `const` is the exact value (a
+    SymPy number) of a subtree made only of constants (None otherwise). Such a
+    subtree is folded here, exactly, and handed to the backend as one constant, so
+    absurd literals and exponents are caught before any backend sees them and no
+    backend rounds. `text` is the expression's source, for the literals' digits;
+    `exact_names` gives declared names with a constant value (parameters).
     """
 
-    def __init__(self, backend, names: Iterable[str]):
+    def __init__(self, backend, names: Iterable[str], text: str | None = None,
+                 exact_names: Mapping[str, Any] | None = None):
         self.backend = backend
         self.names = set(names)
+        self.text = text
+        self.exact_names = dict(exact_names or {})
 
     def visit(self, node: ast.AST, depth: int = 0):
         if depth > MAX_DEPTH:
@@ -187,7 +267,13 @@ class _Walker:
             raise _Reject("number literal is not finite", node)
         if abs(v) > MAX_LITERAL:
             raise _Reject(f"number literal larger than {MAX_LITERAL:g}", node)
-        return self.backend.number(v), float(v)
+        seg = None
+        if self.text is not None and getattr(node, "end_col_offset", None) is not None:
+            seg = ast.get_source_segment(self.text, node)
+        elif hasattr(v, "text"):  # a bare YAML number that kept its digits
+            seg = v.text
+        q = literal_value(seg, v)
+        return self.backend.constant(q), q
 
     def _name(self, node: ast.Name):
         n = node.id
@@ -199,7 +285,10 @@ class _Walker:
             known = sorted(self.names)
             raise _Reject(f"unknown name {show(n)} (declared: {', '.join(known) or 'none'};"
                           " constants: pi, e)", node)
-        return self.backend.name(n), CONSTANTS.get(n)
+        q = SYMPY_CONSTANTS.get(n, self.exact_names.get(n))
+        if q is not None:
+            return self.backend.constant(q), q
+        return self.backend.name(n), None
 
     def _unary(self, node: ast.UnaryOp, depth: int):
         if not isinstance(node.op, ast.UAdd | ast.USub):
@@ -207,8 +296,9 @@ class _Walker:
             raise _Reject(f"unary {what} is not allowed", node)
         value, const = self.visit(node.operand, depth + 1)
         if isinstance(node.op, ast.USub):
+            if const is not None:
+                return self.backend.constant(-const), -const
             value = self.backend.check(-value, node)
-            const = None if const is None else -const
         return value, const
 
     def _binary(self, node: ast.BinOp, depth: int):
@@ -233,21 +323,46 @@ class _Walker:
         if op not in _BINOPS:
             raise _Reject(f"operator {_BAD_BINOPS.get(op, op.__name__)} is not allowed", node)
         (a, ca_), (b, cb) = left, right
-        if op is ast.Pow and cb is not None and abs(cb) > MAX_EXPONENT:
-            raise _Reject(f"exponent {cb:g} is larger than {MAX_EXPONENT} in magnitude", node)
+        if op is ast.Pow and cb is not None and abs(float(cb)) > MAX_EXPONENT:
+            raise _Reject(f"exponent {float(cb):g} is larger than {MAX_EXPONENT} in "
+                          "magnitude", node)
         if op is ast.Div and cb == 0:
             raise _Reject("division by zero", node)
-        const = None
         if ca_ is not None and cb is not None:
-            try:
-                const = _CONST_OPS[op](ca_, cb)
-            except (ArithmeticError, ValueError):
-                raise _Reject("constant subexpression is undefined or overflows", node) from None
-            if not math.isfinite(const) or abs(const) > MAX_LITERAL:
-                raise _Reject(f"constant subexpression larger than {MAX_LITERAL:g}", node)
+            const = self._fold(op, ca_, cb, node)
+            return self.backend.constant(const), const
+        if op is ast.Pow:
+            return self.backend.check(self.backend.power(a, b, cb), node), None
+        if op is ast.Div:
+            self.backend.require("nonzero", b, "a division")
         result = {ast.Add: lambda: a + b, ast.Sub: lambda: a - b, ast.Mult: lambda: a * b,
-                  ast.Div: lambda: a / b, ast.Pow: lambda: a ** b}[op]()
-        return self.backend.check(result, node), const
+                  ast.Div: lambda: a / b}[op]()
+        return self.backend.check(result, node), None
+
+    def _fold(self, op, a, b, node):
+        """Exact value of ``a op b`` for constants a, b, checked to be a real number
+        of sane size (the same bounds as literals)."""
+        if op is ast.Pow and a.is_Rational and b.is_Integer and \
+                abs(int(b)) * _const_bits(a) > MAX_CONST_BITS:
+            raise _Reject("constant subexpression too large to fold exactly", node)
+        try:
+            const = _CONST_OPS[op](a, b)
+        except (ArithmeticError, ValueError, TypeError):
+            raise _Reject("constant subexpression is undefined or overflows", node) from None
+        return self._checked(const, node)
+
+    def _checked(self, const, node):
+        if const.has(sympy.zoo, sympy.oo, -sympy.oo, sympy.nan) or const.is_real is not True:
+            raise _Reject("constant subexpression is undefined or not a real number", node)
+        if _const_bits(const) > MAX_CONST_BITS:
+            raise _Reject("constant subexpression too large to fold exactly", node)
+        try:
+            big = abs(float(const)) > MAX_LITERAL
+        except (TypeError, ValueError, OverflowError):
+            big = True
+        if big:
+            raise _Reject(f"constant subexpression larger than {MAX_LITERAL:g}", node)
+        return const
 
     def _call(self, node: ast.Call, depth: int):
         if not isinstance(node.func, ast.Name):
@@ -266,7 +381,17 @@ class _Walker:
             want = f"{lo}" if lo == hi else f"at least {lo}"
             raise _Reject(f"{fname}() takes {want} argument{'s' if lo > 1 else ''}, got {k}",
                           node)
-        args = [self.visit(a, depth + 1)[0] for a in node.args]
+        visited = [self.visit(a, depth + 1) for a in node.args]
+        args = [v for v, _ in visited]
+        consts = [c for _, c in visited]
+        if all(c is not None for c in consts):
+            try:
+                const = _SYMPY_FUNCTIONS[fname](*consts)
+            except (ArithmeticError, ValueError, TypeError):
+                raise _Reject(f"{fname}() of these constants is undefined", node) from None
+            const = self._checked(const, node)
+            return self.backend.constant(const), const
+        self.backend.call(fname, args)
         fn = self.backend.funcs[fname]
         result = args[0]
         if hi is None:  # min/max: fold pairwise
@@ -309,9 +434,11 @@ def _snippet(text: str | int | float, width: int = 60) -> str:
     return repr(s if len(s) <= width else s[: width - 3] + "...")
 
 
-def _walk(text: Any, backend, names: Iterable[str], source: str, field: str):
+def _walk(text: Any, backend, names: Iterable[str], source: str, field: str,
+          exact_names: Mapping[str, Any] | None = None):
     tree = _parse_tree(text, source, field)
-    walker = _Walker(backend, names)
+    walker = _Walker(backend, names, text.strip() if isinstance(text, str) else None,
+                     exact_names)
     if not isinstance(tree, ast.AST):  # a bare YAML number
         tree = ast.Constant(tree)
     try:
@@ -325,7 +452,8 @@ def _walk(text: Any, backend, names: Iterable[str], source: str, field: str):
 
 
 def parse_expression(text: str | int | float, symbols: Mapping[str, ca.SX], *, source: str,
-                     field: str) -> ca.SX:
+                     field: str, pool: ConstantPool | None = None,
+                     exact_names: Mapping[str, Any] | None = None) -> ca.SX:
     """Parse a spec expression into a CasADi SX scalar.
 
     Parameters
@@ -337,6 +465,11 @@ def parse_expression(text: str | int | float, symbols: Mapping[str, ca.SX], *, s
         (a symbol, or a constant for substituted parameters).
     source, field : str
         File and dotted field path, for the error message.
+    pool : ConstantPool, optional
+        Where constants become parameter symbols and domain conditions are
+        recorded (see the module docstring); without it constants are floats.
+    exact_names : dict of str -> SymPy number, optional
+        Names in `symbols` that stand for constants (parameters), exactly.
 
     Returns
     -------
@@ -347,7 +480,8 @@ def parse_expression(text: str | int | float, symbols: Mapping[str, ca.SX], *, s
     InputError
         For anything outside the whitelist grammar (see module docstring).
     """
-    return _walk(text, _CasadiBackend(symbols), symbols.keys(), source, field)
+    return _walk(text, _CasadiBackend(symbols, pool, field), symbols.keys(), source, field,
+                 exact_names)
 
 
 def to_sympy(text: str | int | float, names: Iterable[str], *, source: str = "expression",

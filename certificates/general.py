@@ -32,10 +32,14 @@ import numpy as np
 import sympy
 
 from certificates.errors import InputError
+from certificates.exact_constants import ConstantPool
 from certificates.expr import check_name, parse_expression, to_sympy
 from certificates.validate import (
     check_keys,
     exact_number,
+    exact_value,
+    float_above,
+    float_below,
     join,
     key_text,
     load_mapping,
@@ -72,7 +76,11 @@ class GeneralProblem:
         Box over the states (same order), periodic state indices.
     property : {"contraction", "transverse_contraction"}
     metric : casadi.SX of shape (n, n) or None
-        Given metric, symmetric, an expression in ``system.x`` only.
+        Given metric, symmetric, an expression in ``system.x`` only (its constants
+        as floats).
+    metric_written : casadi.SX of shape (n, n) or None
+        The same metric as written: its constants are the symbols
+        ``system.as_written.p`` (exact values, nothing folded). Proofs use this one.
     rate : Fraction or None
         Claimed rate (> 0), exactly the decimal the spec wrote (never rounded: a
         claim 1e-13 above the truth is a different, false, claim).
@@ -110,6 +118,7 @@ class GeneralProblem:
     metric_text: list[list[str]] | None = None
     dynamics_text: dict[str, str] = field(default_factory=dict)
     description: str = ""
+    metric_written: ca.SX | None = None
 
 
 def load_general_spec(path: str | Path) -> GeneralProblem:
@@ -130,23 +139,35 @@ def general_problem_from_mapping(data: dict, source: str) -> GeneralProblem:
     description = ""
     if "description" in data:
         description = string(source, "description", data["description"])
-    states, params, dyn_raw = _system_fields(source, data["system"])
+    states, params, exact_params, dyn_raw = _system_fields(source, data["system"])
     x = ca.vertcat(*[ca.SX.sym(s) for s in states])
     t = ca.SX.sym(TIME)
     symbols = {s: x[i] for i, s in enumerate(states)}
     symbols.update({p: ca.SX(v) for p, v in params.items()})
     symbols[TIME] = t
-    f = ca.vertcat(*[parse_expression(dyn_raw[s], symbols, source=source,
-                                      field=f"system.dynamics.{s}") for s in states])
-    system = System(x=x, f=f, t=t, names=tuple(states),
-                    info={"parameters": dict(params), "source": source,
-                          "dynamics": {s: str(dyn_raw[s]) for s in states}})
-    region, t_range = _region(source, data["region"], states, uses_time=not system.is_autonomous)
+    # one pool for dynamics and metric: each constant one symbol, nothing folded
+    pool = ConstantPool()
+    exact_names = {p: sympy.Rational(q.numerator, q.denominator)
+                   for p, q in exact_params.items()}
+    f_written = ca.vertcat(*[parse_expression(dyn_raw[s], symbols, source=source,
+                                              field=f"system.dynamics.{s}", pool=pool,
+                                              exact_names=exact_names) for s in states])
+    region, t_range = _region(source, data["region"], states,
+                              uses_time=ca.depends_on(f_written, t))
 
     prop = string(source, "property", data.get("property", "contraction"), PROPERTIES)
     metric, metric_text = None, None
     if "metric" in data:
-        metric, metric_text = _metric(source, data["metric"], states, params, x, region)
+        metric, metric_text = _metric(source, data["metric"], states, params, x, region,
+                                      pool, exact_names)
+    written, numeric = pool.as_written(x, t, [f_written] + ([metric] if metric is not None
+                                                            else []))
+    f, metric_written = numeric[0], metric
+    metric = numeric[1] if metric is not None else None
+    system = System(x=x, f=f, t=t, names=tuple(states),
+                    info={"parameters": dict(params), "source": source,
+                          "dynamics": {s: str(dyn_raw[s]) for s in states}},
+                    as_written=written)
     rate = None
     if "rate" in data:
         rate = exact_number(source, "rate", data["rate"], lo=0.0, lo_open=True)
@@ -155,7 +176,7 @@ def general_problem_from_mapping(data: dict, source: str) -> GeneralProblem:
         system=system, region=region, property=prop, metric=metric, rate=rate, source=source,
         names=tuple(states), parameters=dict(params), t_range=t_range,
         metric_text=metric_text, dynamics_text=dict(system.info["dynamics"]),
-        description=description, **opts)
+        description=description, metric_written=metric_written, **opts)
 
 
 def _system_fields(src: str, raw: Any) -> tuple[list[str], dict[str, float], dict]:
@@ -184,6 +205,7 @@ def _system_fields(src: str, raw: Any) -> tuple[list[str], dict[str, float], dic
     if len(params_raw) > MAX_PARAMETERS:
         raise InputError(src, "system.parameters", f"expected at most {MAX_PARAMETERS}")
     params: dict[str, float] = {}
+    exact: dict[str, Fraction] = {}
     for name, value in params_raw.items():
         fld = join("system.parameters", key_text(name))
         check_name(src, fld, name)
@@ -192,6 +214,7 @@ def _system_fields(src: str, raw: Any) -> tuple[list[str], dict[str, float], dic
         if name in states:
             raise InputError(src, fld, f"name {name!r} is already a state")
         params[name] = number(src, fld, value)
+        exact[name] = exact_value(value)
 
     dyn = raw["dynamics"]
     if not isinstance(dyn, dict):
@@ -203,7 +226,7 @@ def _system_fields(src: str, raw: Any) -> tuple[list[str], dict[str, float], dic
     for s in states:
         if s not in dyn:
             raise InputError(src, join("system.dynamics", s), "missing dynamics for this state")
-    return states, params, dyn
+    return states, params, exact, dyn
 
 
 def _region(src: str, raw: Any, states: list[str], uses_time: bool):
@@ -223,8 +246,9 @@ def _region(src: str, raw: Any, states: list[str], uses_time: bool):
         lo, hi = number_list(src, fld, box[s], length=2)
         if lo > hi:
             raise InputError(src, fld, f"expected lo <= hi, got [{lo:g}, {hi:g}]")
-        lower.append(lo)
-        upper.append(hi)
+        # the proven box contains the decimals as written: floats rounded outward
+        lower.append(float_below(exact_value(box[s][0])))
+        upper.append(float_above(exact_value(box[s][1])))
 
     periodic: list[int] = []
     per = raw.get("periodic", [])
@@ -241,6 +265,7 @@ def _region(src: str, raw: Any, states: list[str], uses_time: bool):
             raise InputError(src, fld, f"periodic state {name!r} needs a non-empty range in "
                              "region.box (one period)")
         periodic.append(i)
+        upper[i] = _one_period(lower[i], upper[i])
 
     t_range = None
     if "time" in raw:
@@ -250,12 +275,30 @@ def _region(src: str, raw: Any, states: list[str], uses_time: bool):
         t0, t1 = number_list(src, "region.time", raw["time"], length=2, lo=0.0)
         if t0 > t1:
             raise InputError(src, "region.time", f"expected t0 <= t1, got [{t0:g}, {t1:g}]")
-        t_range = (t0, t1)
+        t_range = (max(0.0, float_below(exact_value(raw["time"][0]))),
+                   float_above(exact_value(raw["time"][1])))
     return Box(tuple(lower), tuple(upper), periodic=tuple(periodic)), t_range
 
 
+def _one_period(lo: float, hi: float) -> float:
+    """The upper bound of a periodic state's box: a width within 1e-12 of k 2 pi (as
+    [0, 6.283185307179586] is) is read as k 2 pi and rounded up to cover it, so that
+    the proofs see all of one period (the float 2 pi is below 2 pi)."""
+    from flint import arb
+
+    from contraction.periodic import turns_of
+
+    q = turns_of(hi - lo)
+    if q is None:
+        return hi
+    end = arb(lo) + 2 * arb.pi() * arb(q.numerator) / arb(q.denominator)
+    man, exp = end.upper().man_exp()
+    return max(hi, float_above(Fraction(int(man)) * Fraction(2) ** int(exp)))
+
+
 def _metric(src: str, raw: Any, states: list[str], params: dict[str, float], x: ca.SX,
-            region: Box):
+            region: Box, pool: ConstantPool, exact_names: dict):
+    """The metric as written, in x and the pool's constant symbols, and its text."""
     n = len(states)
     if not isinstance(raw, list) or len(raw) != n:
         raise InputError(src, "metric", f"expected a {n}x{n} matrix (list of {n} rows)")
@@ -267,10 +310,12 @@ def _metric(src: str, raw: Any, states: list[str], params: dict[str, float], x: 
             raise InputError(src, join("metric", i), f"expected a row of {n} expressions")
         for j, text in enumerate(row):
             entries[i][j] = parse_expression(text, symbols, source=src,
-                                             field=f"metric[{i}][{j}]")
+                                             field=f"metric[{i}][{j}]", pool=pool,
+                                             exact_names=exact_names)
+    numeric = [[pool.numeric(e) for e in row] for row in entries]
     for i in range(n):
         for j in range(i + 1, n):
-            _check_symmetric_entry(src, raw, i, j, entries, states, params, x, region)
+            _check_symmetric_entry(src, raw, i, j, numeric, states, params, x, region)
     metric = ca.SX(n, n)
     for i in range(n):
         for j in range(n):

@@ -23,6 +23,7 @@ from contraction._sos_poly import (
     poly_from_sympy,
 )
 from contraction._sos_poly import degree as poly_degree
+from contraction.periodic import periodicity_problem
 from contraction.symbolic import polynomial_vector_field
 
 
@@ -105,6 +106,17 @@ def check_sos_certificate(system, region, metric, rate, sos: dict,
             m = [[parse_polynomial(e, system.names) for e in row] for row in metric]
     except (ValueError, KeyError, TypeError, ZeroDivisionError) as err:
         return False, [], f"cannot read certificate: {err}"
+    if region is not None and region.periodic:
+        why = periodicity_problem(system, region)
+        if why is not None:
+            return False, [], why
+        # a polynomial metric periodic in a state does not read it
+        for i in region.periodic:
+            if any(e[i] for row in m for entry in row for e in entry):
+                return False, [], (f"the metric reads the periodic state "
+                                   f"{system.names[i]!r}: it is not periodic")
+        pre.append("periodic states: f does not depend on them (a polynomial periodic in a "
+                   "state is constant in it), nor does the metric")
     if property == "contraction" and data.get("rho") is not None:
         return False, [], "a Finsler multiplier only proves transverse contraction"
     if region is not None and region.n != system.n:

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sps
 
 from contraction._sos_poly import add_exp, degree, monomials, pdiff, pmul
+from contraction.deadline import solver_options
 
 #: Gram matrices are kept this far inside the PSD cone while searching
 #: (the "margin" that absorbs rounding); the verified certificate only
@@ -142,6 +143,41 @@ def half_degrees(d: int, fdeg: int, boxed: bool, multiplier_degree: int | None,
         hm = (h - 1 if multiplier_degree is None else multiplier_degree) if boxed else -1
         out[name] = (h, hm)
     return out
+
+
+#: Memory the solver may use; a larger program is refused before it is built.
+MEMORY_LIMIT = 4e9
+
+
+def program_size(n: int, deg: int, fdeg: int, boxed: bool, *, with_upper: bool = True,
+                 multiplier_degree: int | None = None, rho_degree: int | None = None,
+                 dual: bool = False, used: int | None = None) -> tuple[list[int], float]:
+    """Sizes of the PSD blocks of the SOS program and the solver's memory, estimated
+    before anything is built (an upper bound: every state assumed used).
+
+    Clarabel keeps, per PSD block of side N, a dense block of its scaling in the
+    KKT system: (N (N + 1) / 2)^2 numbers, times about 3 for the factorisation.
+
+    Returns
+    -------
+    sides : list of int
+        Side of every Gram and multiplier matrix.
+    bytes : float
+        Estimated memory of the solve.
+    """
+    from math import comb
+
+    halves = half_degrees(deg, fdeg, boxed, multiplier_degree, rho_degree,
+                          fdeg if dual else deg + fdeg)
+    names = ("metric", "rate", "upper") if with_upper else ("metric", "rate")
+    k = n if used is None else used
+    sides = []
+    for name in names:
+        h, hm = halves[name]
+        sides.append(n * comb(n + h, h))
+        if boxed and hm >= 0:
+            sides += [n * comb(n + hm, hm)] * k
+    return sides, 8.0 * 3 * sum((s * (s + 1) // 2) ** 2 for s in sides)
 
 
 class SOSProgram:
@@ -315,7 +351,8 @@ class SOSProgram:
                     warnings.simplefilter("ignore")  # inaccurate statuses are reported, not used
                     # warm_start=False: a reused CLARABEL instance keeps the old
                     # equilibration, which made re-solves at a new rate inaccurate
-                    self.problem.solve(solver="CLARABEL", warm_start=False, **opts)
+                    self.problem.solve(solver="CLARABEL", warm_start=False, **opts,
+                                       **solver_options())
                 status = self.problem.status
             except cp.error.SolverError as err:
                 status = f"solver error: {err}"

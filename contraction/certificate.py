@@ -6,6 +6,8 @@ from dataclasses import asdict, dataclass, field
 from fractions import Fraction
 from typing import Any
 
+from contraction.exact import to_float
+
 CERTIFIED = "certified"
 NOT_CERTIFIED = "not certified"
 REFUTED = "refuted"  # a claimed rate/metric is shown false (a counterexample point)
@@ -90,8 +92,8 @@ class Certificate:
         """JSON-ready dict; exact rationals become "p/q" strings beside floats."""
 
         def conv(v):
-            if isinstance(v, Fraction):
-                return {"exact": f"{v.numerator}/{v.denominator}", "float": float(v)}
+            if isinstance(v, Fraction):  # the float is for reading (null beyond its range)
+                return {"exact": f"{v.numerator}/{v.denominator}", "float": to_float(v)}
             if isinstance(v, Certificate):
                 return v.to_json()
             if isinstance(v, dict):

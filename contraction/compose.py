@@ -13,10 +13,12 @@ each docstring names the statement (and its section) instead, and derives it.
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 
 from contraction.certificate import CERTIFIED, NOT_CERTIFIED, Certificate
-from contraction.exact import eigen_bounds, is_positive_definite, to_dyadic
+from contraction.errors import BeyondRange
+from contraction.exact import dyadic_above, eigen_bounds, is_positive_definite, to_float
 
 CONTRACTION, TRANSVERSE = "contraction", "transverse_contraction"
 
@@ -55,7 +57,10 @@ def _cond(*blocks: tuple[list[list[Fraction]], Fraction]) -> float:
         lo, hi = eigen_bounds(b)
         los.append(scale * lo)
         his.append(scale * hi)
-    return float(max(his) / min(los)) * (1 + 1e-12)
+    cond = to_float(max(his) / min(los)) * (1 + 1e-12)
+    if not math.isfinite(cond):
+        raise BeyondRange("cond(M) is beyond the float range")
+    return cond
 
 
 def _precheck(children, method, region):
@@ -260,7 +265,4 @@ def hierarchical_combination(driven: Certificate, driver: Certificate, coupling,
 
 def _round_up(c: Fraction, bits: int = 24) -> Fraction:
     """A short dyadic rational >= c (keeps metric entries small)."""
-    d = to_dyadic(float(c), bits)
-    while d < c:
-        d = to_dyadic(float(d) * (1 + 2.0**-bits) + 2.0**-1074, bits)
-    return d
+    return dyadic_above(c, bits)

@@ -31,3 +31,9 @@ class PreconditionError(InputError):
     `cdmp verify` answers "not certified: <which, what>" (exit 1); commands that
     only consume the input (`cdmp rollout`) refuse it as bad input (exit 2).
     """
+
+
+class BeyondRange(ArithmeticError, ValueError):
+    """A number of a proof is beyond what cdmp can state or bound (it would overflow a
+    float: weights of 1e300, alpha_s = 300 ...). A proof that meets one is "not
+    certified" with this reason, never a crash and never a rounded claim."""

@@ -12,6 +12,8 @@ from fractions import Fraction
 
 import numpy as np
 
+from contraction.errors import BeyondRange
+
 
 def rate_text(q: Fraction) -> str:
     """A rate for a message, never rounded out of recognition: its shortest decimal
@@ -34,11 +36,30 @@ def rate_text(q: Fraction) -> str:
     return f"{r} (exactly {q.numerator}/{q.denominator})"
 
 
+def to_float(q: Fraction) -> float:
+    """float(q), or +-inf where q is beyond the float range (never OverflowError)."""
+    try:
+        return float(q)
+    except OverflowError:
+        return math.inf if q > 0 else -math.inf
+
+
+def dyadic_above(q: Fraction, bits: int = 24) -> Fraction:
+    """The smallest dyadic rational >= q with `bits` significant bits, exactly (no
+    float on the way, so any size of q)."""
+    q = Fraction(q)
+    if q == 0:
+        return q
+    e = abs(q.numerator).bit_length() - q.denominator.bit_length() - bits
+    step = Fraction(2) ** e
+    return -((-q / step).__floor__()) * step
+
+
 def to_dyadic(v: float, bits: int = 30) -> Fraction:
     """Round v to a dyadic rational with `bits` significant bits (0 stays 0)."""
     v = float(v)
     if not math.isfinite(v):
-        raise ValueError(f"cannot round {v} to a rational")
+        raise BeyondRange(f"cannot round {v} to a rational")
     if v == 0.0:
         return Fraction(0)
     e = math.frexp(v)[1] - bits
@@ -140,7 +161,12 @@ def eigen_bounds(a: list[list[Fraction]], rel: float = 1e-6) -> tuple[Fraction, 
     ----------
     a : nested lists of Fraction, shape (n, n), symmetric
     """
-    ev = np.linalg.eigvalsh(np.array(a, float))
+    af = np.array([[to_float(v) for v in row] for row in a], float)
+    if not np.all(np.isfinite(af)) or not np.all(np.abs(af) < 1e300):
+        raise BeyondRange("a metric entry is beyond the float range (> 1e300)")
+    ev = np.linalg.eigvalsh(af)
+    if not np.all(np.isfinite(ev)):
+        raise BeyondRange("the metric's eigenvalues are beyond the float range")
     span = max(abs(ev[0]), abs(ev[-1]), 1e-300)
     lo, hi = ev[0], ev[-1]
     for k in range(60):
@@ -166,8 +192,7 @@ def condition_bound(m: list[list[Fraction]]) -> float | None:
     lo, hi = eigen_bounds(m)
     if lo <= 0:
         return None
-    c = hi / lo
-    return math.nextafter(float(c), math.inf)
+    return math.nextafter(to_float(hi / lo), math.inf)
 
 
 def sqrt_up(x: Fraction) -> Fraction:
@@ -175,7 +200,10 @@ def sqrt_up(x: Fraction) -> Fraction:
     x = Fraction(x)
     if x <= 0:
         return Fraction(0)
-    r = Fraction(math.nextafter(math.sqrt(float(x)), math.inf))
-    while r * r < x:
-        r = Fraction(math.nextafter(float(r), math.inf))
-    return r
+    # integer square root of x 4^k, k chosen for ~64 significant bits: exact at any size
+    k = max(0, (128 - (x.numerator.bit_length() - x.denominator.bit_length())) // 2)
+    n = -((-x * 4**k).__floor__())  # ceil(x 4^k)
+    r = math.isqrt(n)
+    if r * r < n:
+        r += 1
+    return Fraction(r, 2**k)

@@ -50,28 +50,32 @@ def exact_constant_rate(system: System, metric, rate) -> bool | None:
 
     For a linear system the interval proof can only approach a tight rate (its test is
     strict); with J and M constant the condition is one rational matrix inequality.
-    Returns True/False, or None when J or M is not constant (or not finite).
+    J and an expression metric are evaluated exactly on the graphs with their
+    constants as written (`contraction.as_written`), never on folded floats.
+    Returns True/False, or None when J or M is not constant (or not exactly known).
     """
     from fractions import Fraction
 
     import casadi as ca
 
+    from contraction.as_written import exact_value, lift
     from contraction.exact import is_positive_definite, is_positive_semidefinite
 
     z = ca.vertcat(system.x, system.t)
-    jac = system.jacobian()
     m = ca.SX(metric) if isinstance(metric, ca.SX) else None
-    if ca.depends_on(jac, z) or (m is not None and ca.depends_on(m, z)):
+    lifted = lift(system, *([m] if m is not None else []))
+    jac = lifted.jacobian(system.x)
+    if ca.depends_on(jac, z) or (m is not None and ca.depends_on(lifted.exprs[0], z)):
         return None
-    jf = np.array(ca.DM(ca.evalf(jac)), float)
-    mf = np.array(ca.DM(ca.evalf(m)), float) if m is not None else None
-    if not np.all(np.isfinite(jf)) or (mf is not None and not np.all(np.isfinite(mf))):
+    J = exact_value(jac, lifted)
+    if J is None:
         return None
     n = system.n
-    J = [[Fraction(float(jf[i, j])) for j in range(n)] for i in range(n)]
-    if mf is not None:
-        M = [[(Fraction(float(mf[i, j])) + Fraction(float(mf[j, i]))) / 2 for j in range(n)]
-             for i in range(n)]
+    if m is not None:
+        me = exact_value(lifted.exprs[0], lifted)
+        if me is None:
+            return None
+        M = [[(me[i][j] + me[j][i]) / 2 for j in range(n)] for i in range(n)]
     else:
         M = [[Fraction(v) for v in row] for row in metric]
     if not is_positive_definite(M):

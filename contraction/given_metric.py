@@ -12,6 +12,7 @@ from contraction.certificate import CERTIFIED, NOT_CERTIFIED, REFUTED, Certifica
 from contraction.exact import rate_text
 from contraction.fixed_metric import certify_fixed_metric, exact_constant_rate, extended_box
 from contraction.invariance import prove_forward_invariant, prove_no_equilibrium
+from contraction.periodic import periodicity_problem
 from contraction.prove import sample_points
 from contraction.region import Box
 from contraction.system import System
@@ -65,6 +66,8 @@ def check_metric(system: System, region: Box, metric: ca.SX, property: str = "co
                            "give t_range", **base)
     free = {str(v) for v in ca.symvar(metric)}
     known = {str(v) for v in ca.symvar(system.x)} | {str(v) for v in ca.symvar(system.t)}
+    if system.as_written is not None:  # a metric parsed with the system's constants
+        known |= {str(v) for v in ca.symvar(system.as_written.p)}
     if not free <= known:
         raise ValueError(f"metric depends on undeclared symbols {sorted(free - known)}")
     if property == "transverse_contraction" and not (
@@ -74,7 +77,7 @@ def check_metric(system: System, region: Box, metric: ca.SX, property: str = "co
     if system.is_autonomous and ca.depends_on(metric, system.t):
         return Certificate(status=NOT_CERTIFIED, reason="a time-dependent metric for an "
                            "autonomous vector field is not supported", **base)
-    why = field_problem(system, region, t_range)
+    why = field_problem(system, region, t_range) or periodicity_problem(system, region, metric)
     if why is not None:
         return Certificate(status=NOT_CERTIFIED, reason=why, **base)
     metric = (metric + metric.T) / 2
@@ -139,7 +142,7 @@ def check_metric(system: System, region: Box, metric: ca.SX, property: str = "co
                                       f"{float(bound):.6g} is not positive (no contraction)",
                                **base, **common)
         why = ("no rigorous bound on some cell" if bound is None else
-               f"proven bound {float(bound):.6g} is below the claim {rate_text(claim)}")
+               f"proven bound {rate_text(bound)} is below the claim {rate_text(claim)}")
         return Certificate(status=NOT_CERTIFIED, rate=bound, claim_holds=False,
                            reason=why + (" (budget exhausted)" if res.exhausted else ""),
                            **base, **common)

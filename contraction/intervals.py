@@ -39,6 +39,19 @@ def point(v: float) -> Interval:
     return (a, a)
 
 
+def exact_interval(lo, hi) -> Interval:
+    """An interval with exact (arb point) endpoints enclosing [lo, hi], for rational
+    lo <= hi (Fractions, ints or floats): outward where a rational is no dyadic."""
+    from fractions import Fraction
+
+    a, b = Fraction(lo), Fraction(hi)
+    if not a <= b:
+        raise ValueError(f"empty interval [{a}, {b}]")
+    la = arb(a.numerator) / arb(a.denominator)
+    lb = la if b == a else arb(b.numerator) / arb(b.denominator)
+    return (la.lower(), lb.upper())
+
+
 def interval(lo: float, hi: float) -> Interval:
     """The interval [lo, hi] with float endpoints (exact)."""
     if not lo <= hi:

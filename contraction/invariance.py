@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from contraction.as_written import lift
 from contraction.branch_bound import prove_on_box
 from contraction.interval_graph import IntervalFunction, box_args
 from contraction.region import Box
@@ -11,10 +12,13 @@ from contraction.system import System
 
 
 def _f_enclosure(system: System, t_range):
+    """Interval f over a box (a list of box intervals), its constants as written."""
     ins = [system.x] + ([system.t] if not system.is_autonomous else [])
     if not system.is_autonomous and t_range is None:
         raise ValueError("time-varying system needs t_range")
-    return IntervalFunction(system.f, ins)
+    lifted = lift(system)
+    fun, p_args = IntervalFunction(lifted.f, ins + [lifted.p]), lifted.interval_args()
+    return lambda box: fun(box + p_args)
 
 
 def _extend(lo, hi, system: System, t_range):

@@ -23,6 +23,8 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
+from contraction.deadline import solver_options
+
 DEFAULT_KAPPA = 1e4
 
 
@@ -121,7 +123,7 @@ def constant_metric_family(mats: list[np.ndarray], *, cond_bound: float | None =
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # inaccurate => not optimal => rejected below
-                prob.solve(solver="CLARABEL")
+                prob.solve(solver="CLARABEL", **solver_options())
         except cp.error.SolverError:
             info["statuses"].append("solver error")
             return "solver error"

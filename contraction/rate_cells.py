@@ -13,7 +13,9 @@ Three forms are used, all pointwise conditions on x (and t):
 * transverse contraction in n-D: the projected form of `TransverseRateProjected`.
 
 A constant metric enters the graphs as symbolic parameters evaluated at exact
-point intervals, so no CasADi constant folding touches the rational entries.
+point intervals, so no CasADi constant folding touches the rational entries; so
+does every constant of f and of a state-dependent metric (`contraction.as_written`:
+enclosures of what each constant stands for, nothing folded before differentiation).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 import scipy.linalg as sla
 from flint import arb
 
+from contraction.as_written import lift
 from contraction.exact import to_dyadic
 from contraction.imatrix import ball_ldl_positive, negative_definite
 from contraction.interval_graph import MeanValueFunction, box_args
@@ -48,11 +51,13 @@ def fraction_floor(v: Fraction, bits: int = 40) -> Fraction:
     return Fraction((v / q).__floor__()) * q
 
 
-def metric_derivative(system: System, metric: ca.SX) -> ca.SX:
-    """Mdot = sum_i dM/dx_i f_i + dM/dt, shape (n, n)."""
+def metric_derivative(system: System, metric: ca.SX, f: ca.SX | None = None) -> ca.SX:
+    """Mdot = sum_i dM/dx_i f_i + dM/dt, shape (n, n) (f: the vector field to use,
+    default ``system.f``)."""
     n = system.n
     vec = ca.reshape(metric, n * n, 1)
-    d = ca.mtimes(ca.jacobian(vec, system.x), system.f) + ca.jacobian(vec, system.t)
+    d = ca.mtimes(ca.jacobian(vec, system.x), system.f if f is None else f) + \
+        ca.jacobian(vec, system.t)
     return ca.reshape(d, n, n)
 
 
@@ -88,12 +93,19 @@ class _Base:
         self.time_varying = not system.is_autonomous
         if isinstance(metric, ca.SX):
             self.const = None
-            self.metric_sx = metric
             self.param = None
+            self.lifted = lift(system, metric)
+            self.metric_sx = self.lifted.exprs[0]
         else:
             self.const = [[Fraction(v) for v in row] for row in metric]
             self.param = ca.SX.sym("M", self.n, self.n)
+            self.lifted = lift(system)
             self.metric_sx = self.param
+        # the graphs below are built from these: every constant a parameter
+        self.f = self.lifted.f
+        self.jac = self.lifted.jacobian(system.x)
+        self._p_intervals = self.lifted.interval_args()
+        self._p_values = self.lifted.values()
         if self.time_varying and t_range is None:
             raise ValueError("time-varying system needs t_range")
 
@@ -106,7 +118,7 @@ class _Base:
         return [self.system.x] + ([self.system.t] if self.time_varying else [])
 
     def _inputs(self):
-        return self._box_inputs() + ([self.param] if self.param is not None else [])
+        return self._box_inputs() + self._fixed()
 
     def _enclose(self, lo, hi):
         c = (np.asarray(lo, float) + np.asarray(hi, float)) / 2
@@ -120,7 +132,7 @@ class _Base:
         return getattr(self, "last_split", None)
 
     def _fixed(self):
-        return [self.param] if self.param is not None else []
+        return ([self.param] if self.param is not None else []) + [self.lifted.p]
 
     def _args(self, lo, hi):
         """lo, hi of shape (n,) or (n+1,) with time last."""
@@ -128,14 +140,14 @@ class _Base:
         if self.param is not None:
             # column-major, as CasADi flattens the symbol
             args += [point(float(self.const[i][j])) for j in range(self.n) for i in range(self.n)]
-        return args
+        return args + self._p_intervals
 
     def _point_args(self, p):
         p = np.asarray(p, float)
         x = p[: self.n]
         t = p[self.n] if self.time_varying else 0.0
         extra = [np.array(self.const, float)] if self.param is not None else []
-        return [x] + ([t] if self.time_varying else []) + extra
+        return [x] + ([t] if self.time_varying else []) + extra + [self._p_values]
 
 
 def _balanced(s_iv, m_iv):
@@ -181,8 +193,9 @@ class ContractionRate(_Base):
     def __init__(self, system: System, metric, t_range=None):
         super().__init__(system, metric, t_range)
         m = self.metric_sx
-        jac = system.jacobian()
-        s = metric_derivative(system, m) if self.const is None else ca.SX.zeros(self.n, self.n)
+        jac = self.jac
+        s = metric_derivative(system, m, self.f) if self.const is None else \
+            ca.SX.zeros(self.n, self.n)
         s = s + ca.mtimes(jac.T, m) + ca.mtimes(m, jac)
         out = ca.vertcat(s, m)
         self.ifun = MeanValueFunction(out, self._box_inputs(), self._fixed())
@@ -204,7 +217,7 @@ class ContractionRate(_Base):
             # point parameter) so its forms keep the correlation between S and M
             self.lam = ca.SX.sym("lam")
             self.tfun = MeanValueFunction(s + 2 * self.lam * m, self._box_inputs(),
-                                          [self.lam])
+                                          self._fixed() + [self.lam])
 
     def sampled(self, p) -> float:
         """Float rate at one point p (state, then time if time-varying)."""
@@ -239,7 +252,7 @@ class ContractionRate(_Base):
         if not np.isfinite(samp):
             return None
         c = (np.asarray(lo, float) + np.asarray(hi, float)) / 2
-        cell, centre = box_args(lo, hi), box_args(c, c)
+        cell, centre = self._args(lo, hi), self._args(c, c)
         for k in (0.002, 0.01, 0.03, 0.1, 0.3):
             lam = to_dyadic(samp - k * (abs(samp) + 1e-9), bits=40)
             p = [point(float(lam))]
@@ -312,10 +325,10 @@ class TransverseRate2D(_Base):
         if self.n != 2:
             raise ValueError("TransverseRate2D needs a 2-state system")
         m = self.metric_sx
-        jac = system.jacobian()
-        s = metric_derivative(system, m) if self.const is None else ca.SX.zeros(2, 2)
+        jac = self.jac
+        s = metric_derivative(system, m, self.f) if self.const is None else ca.SX.zeros(2, 2)
         s = s + ca.mtimes(jac.T, m) + ca.mtimes(m, jac)
-        g = ca.mtimes(m, system.f)
+        g = ca.mtimes(m, self.f)
         v = ca.vertcat(-g[1], g[0])
         num, den = ca.dot(v, ca.mtimes(s, v)), 2 * ca.dot(v, ca.mtimes(m, v))
         rate = -num / den
@@ -375,10 +388,10 @@ class TransverseRateProjected(_Base):
     def __init__(self, system: System, metric, t_range=None):
         super().__init__(system, metric, t_range)
         n, m = self.n, self.metric_sx
-        jac = system.jacobian()
-        s = metric_derivative(system, m) if self.const is None else ca.SX.zeros(n, n)
+        jac = self.jac
+        s = metric_derivative(system, m, self.f) if self.const is None else ca.SX.zeros(n, n)
         s = s + ca.mtimes(jac.T, m) + ca.mtimes(m, jac)
-        g = ca.mtimes(m, system.f)
+        g = ca.mtimes(m, self.f)
         self.lam, self.mu = ca.SX.sym("lam"), ca.SX.sym("mu")
         uu = ca.mtimes(g, g.T) / ca.dot(g, g)
         proj = ca.SX.eye(n) - uu

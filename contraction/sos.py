@@ -54,6 +54,9 @@ from contraction._sos_exact import (
     verify_identities,
 )
 from contraction._sos_poly import (
+    degree as poly_degree,
+)
+from contraction._sos_poly import (
     fraction_str,
     grid_for,
     parse_polynomial,
@@ -61,9 +64,11 @@ from contraction._sos_poly import (
     poly_to_str,
     round_rational,
 )
-from contraction._sos_program import SOSProgram, metric_parameters
+from contraction._sos_program import MEMORY_LIMIT, SOSProgram, metric_parameters, program_size
 from contraction.certificate import CERTIFIED, NOT_CERTIFIED, Certificate
-from contraction.symbolic import float_to_rational, polynomial_vector_field
+from contraction.given_metric import exact_claim
+from contraction.periodic import periodicity_problem
+from contraction.symbolic import polynomial_vector_field
 
 __all__ = ["check_polynomial_metric", "check_sos_certificate", "prove_polynomial_metric"]
 
@@ -249,10 +254,7 @@ def _bisect(prog: SOSProgram, claim, log, history) -> dict | None:
 def _parse_claim(rate) -> Fraction | None:
     if rate is None:
         return None
-    if isinstance(rate, Fraction):
-        return rate
-    q = float_to_rational(float(rate))
-    return Fraction(q.p, q.q)
+    return exact_claim(rate)  # never rounded: a claim is the number the caller gave
 
 
 def _prepare(system, region, property, claim, transverse_ok=False):
@@ -276,6 +278,10 @@ def _prepare(system, region, property, claim, transverse_ok=False):
                               f"{err}", {}, **kw)
     if region is not None and region.n != system.n:
         raise ValueError(f"region has {region.n} states, system {system.n}")
+    if region is not None:
+        why = periodicity_problem(system, region)  # a polynomial periodic in a state: constant
+        if why is not None:
+            return _not_certified(property, region, why, {}, **kw)
     coords = box_coordinates(region)
     fpolys, gs = unit_problem(fpolys, coords)
     fdicts = [poly_from_sympy(p) for p in fpolys]
@@ -467,6 +473,36 @@ def _certificate(system, region, property, params, coeffs_exact, lam, claim, dat
                        claim_holds=True if claim is not None else None, extra=extra)
 
 
+def _too_large(n, degree, fdicts, boxed, with_upper, multiplier_degree, rho_degree,
+               dual) -> str | None:
+    fdeg = max(poly_degree(p) for p in fdicts)
+    sides, need = program_size(n, degree, fdeg, boxed, with_upper=with_upper,
+                               multiplier_degree=multiplier_degree, rho_degree=rho_degree,
+                               dual=dual)
+    if need <= MEMORY_LIMIT:
+        return None
+    return (f"the degree-{degree} SOS program is too large: PSD blocks up to "
+            f"{max(sides)}x{max(sides)} ({len(sides)} blocks) need about {need / 1e9:.1f} GB "
+            f"in the solver, more than the limit {MEMORY_LIMIT / 1e9:.0f} GB: use a smaller "
+            "degree")
+
+
+def program_estimate(system, region, property="contraction", degree: int = 2,
+                     multiplier_degree=None, finsler_degree=0) -> tuple[list[int], float] | None:
+    """PSD block sides and estimated solver memory (bytes) of the SOS program that
+    `prove_polynomial_metric` would build, or None if SOS does not apply (f not
+    polynomial). Nothing is built."""
+    try:
+        _, fpolys = polynomial_vector_field(system)
+    except ValueError:
+        return None
+    fdeg = max(p.total_degree() for p in fpolys)
+    transverse = property == "transverse_contraction"
+    return program_size(system.n, degree, fdeg, region is not None,
+                        with_upper=True, multiplier_degree=multiplier_degree,
+                        rho_degree=finsler_degree if transverse else None, dual=transverse)
+
+
 def prove_polynomial_metric(system, region, property="contraction", *, degree=4, rate=None,
                             cond_bound=None, multiplier_degree=None, finsler_degree=0,
                             progress=None) -> Certificate:
@@ -527,6 +563,11 @@ def prove_polynomial_metric(system, region, property="contraction", *, degree=4,
     if cond_bound is None and region is not None:
         cond_bound = DEFAULT_COND_CAP  # near-singular metrics do not survive rounding
     timings = {"convert": time.perf_counter() - t0}
+    too_big = _too_large(system.n, degree, fdicts, gs is not None, with_upper,
+                         multiplier_degree, rho_degree, transverse)
+    if too_big:
+        return _not_certified(property, region, too_big, timings, claim_rate=claim,
+                              claim_holds=False if claim is not None else None)
     t1 = time.perf_counter()
     prog = SOSProgram(fdicts, gs, degree, with_upper=with_upper, cond_bound=cond_bound,
                       multiplier_degree=multiplier_degree, rho_degree=rho_degree,
@@ -624,6 +665,11 @@ def check_polynomial_metric(system, region, metric, property="contraction", *, r
     params = metric_parameters(n, degree)
     coeffs_exact = [m[i][j].get(e, Fraction(0)) for (i, j, e) in params]
     with_upper = region is not None or cond_bound is not None
+    too_big = _too_large(n, degree, fdicts, gs is not None, with_upper, multiplier_degree,
+                         rho_degree, False)
+    if too_big:
+        return _not_certified(property, region, too_big, {}, claim_rate=claim,
+                              claim_holds=False if claim is not None else None)
     scale = _metric_scale(m, None)
     prog = SOSProgram(fdicts, gs, degree, metric=[float(v / scale) for v in coeffs_exact],
                       with_upper=with_upper, cond_bound=cond_bound,

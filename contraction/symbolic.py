@@ -1,18 +1,11 @@
 """Exact symbolic views of CasADi graphs: SX -> sympy (and back).
 
 Sum-of-squares proofs need the vector field as a polynomial with *exact*
-rational coefficients. CasADi stores constants as binary floats, so the
-conversion decides how a float becomes a rational:
-
-* ``Fraction(c)`` is the exact binary value of the float ``c``;
-* if ``Fraction(c).limit_denominator(10**6)`` converts back to the *same*
-  float, that short rational is used instead (``1.5 -> 3/2``, ``0.1 -> 1/10``).
-
-So a polynomial written with decimal literals is read as the rational the
-author meant. For constants such as 0.1 the short rational differs from the
-float's binary value by less than half an ulp: a certificate is a statement
-about the rational system, which is the system the user wrote down. Floats
-that no short rational reproduces keep their exact binary value.
+rational coefficients. A system's constants are read as `contraction.as_written`
+says: for a system parsed from a spec, the number its text wrote (``0.1`` is
+1/10, ``pi`` is pi); for a graph built in Python, the float itself, which is an
+exact binary rational (``Fraction(0.1)``, not 1/10: a float does not say which
+decimal it was meant to be, and every other proof reads it so too).
 
 The graph is walked instruction by instruction (``Function.instruction_*``),
 never by printing and re-parsing, so nothing is lost or guessed.
@@ -25,12 +18,9 @@ from fractions import Fraction
 import casadi as ca
 import sympy as sp
 
-#: Denominator bound for the "short rational" reading of float constants.
-SHORT_DENOMINATOR = 10**6
-
 
 def float_to_rational(c: float) -> sp.Rational:
-    """Exact rational for a float constant (short form when it is the same float).
+    """The exact binary value of a float constant.
 
     Parameters
     ----------
@@ -40,14 +30,12 @@ def float_to_rational(c: float) -> sp.Rational:
     Returns
     -------
     sympy.Rational
-        ``p/q`` with ``float(p/q) == c`` exactly.
+        ``p/q`` equal to `c` exactly.
     """
     c = float(c)
     if c != c or c in (float("inf"), float("-inf")):
         raise ValueError(f"non-finite constant {c!r} has no rational value")
-    exact = Fraction(c)
-    short = exact.limit_denominator(SHORT_DENOMINATOR)
-    q = short if float(short) == c else exact
+    q = Fraction(c)
     return sp.Rational(q.numerator, q.denominator)
 
 
@@ -100,7 +88,7 @@ _BINARY = {
 
 
 def sx_to_sympy(expr: ca.SX, x: ca.SX, names: list[str] | None = None,
-                t: ca.SX | None = None) -> sp.Matrix:
+                t: ca.SX | None = None, constants=None) -> sp.Matrix:
     """Convert a CasADi SX expression into an exact sympy matrix.
 
     Parameters
@@ -114,6 +102,8 @@ def sx_to_sympy(expr: ca.SX, x: ca.SX, names: list[str] | None = None,
     t : casadi.SX, shape (1, 1), optional
         Time symbol, converted to the sympy symbol ``t`` (``t_time`` when a
         state is called ``t``).
+    constants : (casadi.SX of shape (k, 1), sequence of k SymPy numbers), optional
+        Constant symbols in `expr` and their exact values.
 
     Returns
     -------
@@ -135,6 +125,9 @@ def sx_to_sympy(expr: ca.SX, x: ca.SX, names: list[str] | None = None,
     inputs_sx = [x] + ([t] if t is not None else [])
     tname = "t" if "t" not in names else "t_time"  # never alias a state called t
     inputs_sym = [state_symbols(names)] + ([[sp.Symbol(tname, real=True)]] if t is not None else [])
+    if constants is not None:
+        inputs_sx.append(constants[0])
+        inputs_sym.append(list(constants[1]))
     try:
         fn = ca.Function("sx_to_sympy", inputs_sx, [expr])
     except RuntimeError as err:
@@ -171,8 +164,14 @@ def system_to_sympy(system) -> tuple[list[sp.Symbol], sp.Matrix]:
     f : sympy.Matrix, shape (n, 1)
         May contain the symbol ``t`` for a non-autonomous system.
     """
+    from contraction.as_written import lift
+
     syms = state_symbols(system.names)
-    f = sx_to_sympy(system.f, system.x, list(system.names), system.t)
+    lifted = lift(system)
+    values = [s if s is not None else float_to_rational(v)
+              for s, v in zip(lifted.symbolic, lifted.value, strict=True)]
+    f = sx_to_sympy(lifted.f, system.x, list(system.names), system.t,
+                    constants=(lifted.p, values))
     return syms, f
 
 

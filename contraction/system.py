@@ -33,6 +33,11 @@ class System:
         Named state slices (e.g. ``{"y": slice(0, 2), "z": slice(2, 4)}``).
     info : dict
         Free-form, JSON-serialisable description (parameters, provenance).
+    as_written : contraction.as_written.AsWritten, optional
+        The vector field as its source wrote it (constants as symbols with their
+        exact values, domain conditions), when the system was parsed from text;
+        the rigorous proofs use it instead of the folded floats of `f`. A metric
+        may use its constant symbols ``as_written.p``.
     """
 
     x: ca.SX
@@ -41,6 +46,7 @@ class System:
     names: tuple[str, ...]
     blocks: dict[str, slice] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    as_written: object = None
 
     def __post_init__(self):
         n = self.x.numel()
@@ -82,9 +88,17 @@ class System:
     def expression_strings(self, expr: ca.SX) -> list[list[str]]:
         """Entries of a matrix expression as CasADi strings in the state names."""
         named = ca.vertcat(*[ca.SX.sym(nm) for nm in self.names])
-        m = ca.substitute(ca.SX(expr), self.x, named)
+        m = self.numeric(ca.SX(expr))
+        m = ca.substitute(m, self.x, named)
         return [["0" if m[i, j].is_zero() else str(m[i, j]) for j in range(m.shape[1])]
                 for i in range(m.shape[0])]
+
+    def numeric(self, expr: ca.SX) -> ca.SX:
+        """`expr` with the constant symbols of `as_written` (if any) set to their floats."""
+        w = self.as_written
+        if w is None or w.p.numel() == 0 or not ca.depends_on(ca.SX(expr), w.p):
+            return ca.SX(expr)
+        return ca.substitute(ca.SX(expr), w.p, ca.DM(list(w.value)))
 
     def hash(self) -> str:
         """Canonical hash of the vector field (sha256 of the serialised graph)."""

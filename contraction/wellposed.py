@@ -14,9 +14,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from contraction.as_written import lift
 from contraction.branch_bound import prove_on_box
 from contraction.fixed_metric import extended_box
 from contraction.interval_graph import _OP_NAMES, DISCONTINUOUS, IntervalFunction, box_args
+from contraction.periodic import periodicity_problem
 from contraction.region import Box
 from contraction.system import System
 
@@ -56,31 +58,72 @@ def state_jump(system: System) -> str | None:
 def field_problem(system: System, region: Box, t_range=None, budget: int = 256) -> str | None:
     """Why f is not a field the proofs apply to on the region, or None.
 
-    Refuses a possible jump in the state, and f not proven finite (interval
-    enclosures with bisection, `budget` cells) on the region (and t_range).
+    Refuses a possible jump in the state; f not periodic in a periodic state
+    (`contraction.periodic`); f not proven finite (interval
+    enclosures with bisection, `budget` cells) on the region (and t_range); and
+    a domain condition of the expressions as written (`AsWritten.domain`: a sqrt
+    of a possibly negative value, a denominator that may vanish, ...) not proven
+    on the region, also where CasADi has simplified the operation away.
     """
     op = state_jump(system)
     if op is not None:
         return (f"f may be discontinuous in the state (operation {op!r} on a state-dependent "
                 "value): contraction needs a continuous vector field")
+    why = periodicity_problem(system, region)
+    if why is not None:
+        return why
     inputs = [system.x] + ([system.t] if not system.is_autonomous else [])
     if not system.is_autonomous and t_range is None:
         return None  # the callers refuse a time-varying system without t_range
-    ifun = IntervalFunction(system.f, inputs)
+    lifted = lift(system)
+    ifun = IntervalFunction(lifted.f, inputs + [lifted.p])
+    p_args = lifted.interval_args()
     lo, hi = extended_box(system, region, t_range)
 
     def finite(a, b):
-        for row in ifun(box_args(a, b)):
+        for row in ifun(box_args(a, b) + p_args):
             for lo_, hi_ in row:
                 if not (lo_.is_finite() and hi_.is_finite()):
                     return False
         return True
 
     ok, _, cell = prove_on_box(finite, lo, hi, budget=budget)
+    if not ok:
+        where = np.round((np.asarray(cell[0]) + np.asarray(cell[1])) / 2, 6).tolist()
+        return f"f is not proven finite on the region (near {where}): is it defined there?"
+    for kind, expr, what in lifted.domain:
+        why = _domain_problem(kind, expr, what, inputs + [lifted.p], p_args, lo, hi, budget)
+        if why is not None:
+            return why
+    return None
+
+
+_DOMAIN_TEXT = {"nonneg": "a possibly negative value", "pos": "a possibly non-positive value",
+                "nonzero": "a value that may be 0", "unit": "a value possibly outside [-1, 1]"}
+
+
+def _domain_problem(kind, expr, what, inputs, p_args, lo, hi, budget) -> str | None:
+    """None if `expr` satisfies `kind` on the whole box, else why not."""
+    ifun = IntervalFunction(expr, inputs)
+
+    def holds(a, b):
+        e_lo, e_hi = ifun(box_args(a, b) + p_args)[0][0]
+        if not (e_lo.is_finite() and e_hi.is_finite()):
+            return False
+        if kind == "nonneg":
+            return bool(e_lo >= 0)
+        if kind == "pos":
+            return bool(e_lo > 0)
+        if kind == "nonzero":
+            return bool(e_lo > 0 or e_hi < 0)
+        return bool(e_lo >= -1 and e_hi <= 1)
+
+    ok, _, cell = prove_on_box(holds, lo, hi, budget=budget)
     if ok:
         return None
     where = np.round((np.asarray(cell[0]) + np.asarray(cell[1])) / 2, 6).tolist()
-    return f"f is not proven finite on the region (near {where}): is it defined there?"
+    return (f"the expressions as written are not proven defined on the region: {what} of "
+            f"{_DOMAIN_TEXT[kind]} (near {where})")
 
 
 __all__ = ["field_problem", "state_jump"]

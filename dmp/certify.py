@@ -35,7 +35,7 @@ import numpy as np
 
 from contraction import compose
 from contraction.certificate import CERTIFIED, NOT_CERTIFIED, Certificate
-from contraction.errors import InputError
+from contraction.errors import BeyondRange, InputError
 from contraction.exact import sqrt_up
 from contraction.prove import prove_contraction
 from contraction.region import Box
@@ -180,7 +180,13 @@ def certify(node, opts: Options | None = None, progress=None) -> Certificate:
         if progress is not None:
             progress(done, total, label)
 
-    cert = _node(node, trans, tau, opts, iter(range(10**9)), tick, structure.discrete_rates)
+    try:
+        cert = _node(node, trans, tau, opts, iter(range(10**9)), tick,
+                     structure.discrete_rates)
+    except BeyondRange as err:
+        return Certificate(property="contraction", status=NOT_CERTIFIED, region={},
+                           reason=f"a bound of the proof is out of range: {err}",
+                           children=[trans], method="theorem:hierarchical_combination")
     cert.checks = structure.checks + cert.checks
     return cert
 

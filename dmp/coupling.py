@@ -21,6 +21,7 @@ from fractions import Fraction
 import numpy as np
 from flint import arb
 
+from contraction.errors import BeyondRange
 from contraction.exact import sqrt_up
 from dmp import basis
 
@@ -90,6 +91,9 @@ def discrete_coupling_bound(weights: np.ndarray, alpha_s: float, cells: int = DE
         part1 = sum((dw[k][i] * q[i] * (da[i] + dbar) for i in range(len(c))), arb(0))
         total = arb(part0) + abs(s) * part1
         best = max(best, _upper(total))
+    if not math.isfinite(best):
+        raise BeyondRange("the phase coupling bound is beyond the float range (weights or "
+                          "alpha_s too large)")
     return _round_up(best)
 
 

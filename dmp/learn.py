@@ -31,6 +31,17 @@ def _check_gains(source, alpha_z, beta_z, alpha_s, n_basis, gamma):
         raise InputError(source, "n_basis", f"expected an integer >= 2, got {n_basis!r}")
 
 
+def _check_basis(source, alpha_s, n_basis):
+    """The Gaussian basis must be representable: with a large alpha_s the last centres
+    crowd towards 0 and their widths ``1/(c_{i+1} - c_i)^2`` overflow."""
+    with np.errstate(all="ignore"):
+        c, h = basis.gaussian_centres(n_basis, alpha_s)
+    if not (np.all(c > 0) and np.all(np.isfinite(h)) and np.all(h < 1e300)):
+        raise InputError(source, "alpha_s", f"expected a smaller alpha_s: with {n_basis} basis "
+                         f"functions alpha_s = {alpha_s:g} makes the Gaussian basis widths "
+                         "overflow")
+
+
 def _as_demo(source, t, y, n_basis):
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -107,6 +118,8 @@ def learn(t, y, kind: str = "discrete", alpha_z: float = 100.0, beta_z: float = 
     if kind not in KINDS:
         raise InputError(source, "kind", f"expected one of {list(KINDS)}, got {kind!r}")
     _check_gains(source, alpha_z, beta_z, alpha_s, n_basis, gamma)
+    if kind == "discrete":
+        _check_basis(source, alpha_s, n_basis)
     t, y = _as_demo(source, t, y, n_basis)
     h = demo_hash(kind, t, y)
     given = {}

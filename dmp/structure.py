@@ -12,6 +12,7 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 
+from contraction.as_written import exact_jacobian
 from contraction.system import System
 from dmp.canonical import hopf_rate
 
@@ -21,7 +22,8 @@ class Structure:
     """Facts read off the built graph, exactly.
 
     checks : what was verified (for the certificate)
-    A : the constant (y, z) Jacobian block, exact rationals of its float entries
+    A : the constant (y, z) Jacobian block, exactly (the Jacobian of the proven
+        one-dimensional system's graph with its float constants unfolded)
     discrete_rates : leaf label -> ``-d(ds/dt)/ds`` (exact rational of the graph's float)
     """
 
@@ -57,9 +59,15 @@ def structure_checks(dsys) -> Structure | str:
     Jyz = J[yz, yz]
     if not Jyz.is_constant():
         return "the transformation block of the Jacobian is not constant"
-    one = transformation_1d(dsys.alpha_z, dsys.beta_z, dsys.tau).jacobian()
+    one_d = transformation_1d(dsys.alpha_z, dsys.beta_z, dsys.tau)
+    one = one_d.jacobian()
     if not one.is_constant():
         return "the one-dimensional transformation system is not linear"
+    # exactly, from the graph with its constants unfolded (CasADi's Jacobian holds
+    # alpha_z beta_z / tau rounded once more than the system computes it)
+    a1_exact = exact_jacobian(one_d)
+    if a1_exact is None:
+        return "the one-dimensional transformation system has no exact Jacobian"
     a1 = np.asarray(ca.DM(one))
     got = np.asarray(ca.DM(Jyz))
     want = np.zeros((2 * n, 2 * n))
@@ -98,7 +106,12 @@ def structure_checks(dsys) -> Structure | str:
               "form; the rest of the system reads each oscillator only through its unit "
               "vector (x1, x2)/r (graph identical to it), which does not change with the "
               "radius: zero coupling from the radius"]
-    return Structure(checks, [[Fraction(float(v)) for v in row] for row in got], rates)
+    A = [[Fraction(0)] * (2 * n) for _ in range(2 * n)]
+    for d in range(n):
+        for i in range(2):
+            for j in range(2):
+                A[i * n + d][j * n + d] = a1_exact[i][j]
+    return Structure(checks, A, rates)
 
 
 def _reads_angle_only(dsys, label, sl) -> str | None:

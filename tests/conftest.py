@@ -47,3 +47,92 @@ def demo_at(demos, name, times, period=None):
 
 def extent(demos, name):
     return float(np.ptp(demos[name][1], axis=0).max())
+
+
+# --- every certificate the suite writes is re-checked at the end (issue #18, item 8) ------
+# `cdmp verify` and `cdmp check` must accept the same certificates: each certificate a
+# test writes with `cdmp verify -o` is re-checked when the session ends, if neither it nor
+# its spec was changed since (tests that tamper with them check their own verdicts). A
+# certified file must be "valid", any other "not certified".
+_WRITTEN: list[tuple[Path, bytes, Path, dict]] = []
+
+
+def _file_bytes(p: Path) -> bytes | None:
+    try:
+        return p.read_bytes()
+    except OSError:
+        return None
+
+
+def _snapshot(folder: Path) -> dict:
+    """(mtime, size) of every file below `folder`: what a spec may name (demos,
+    primitive files) changes only if this does."""
+    out = {}
+    for f in folder.rglob("*"):
+        try:
+            if f.is_file() and not f.name.endswith(".cert.json"):
+                st = f.stat()
+                out[f] = (st.st_mtime_ns, st.st_size)
+        except OSError:
+            pass
+    return out
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _record_written_certificates():
+    import json
+
+    from certificates import cmd_verify, dmp_verify
+
+    def recording(writer):
+        def write(path, text, *a, **kw):
+            out = writer(path, text, *a, **kw)
+            try:
+                doc = json.loads(text)
+            except ValueError:
+                return out
+            if isinstance(doc, dict) and doc.get("format") == "cdmp-certificate":
+                spec = Path(str(doc.get("spec", "")))
+                if not spec.is_absolute():
+                    spec = Path.cwd() / spec
+                _WRITTEN.append((Path(path).resolve(), text.encode(), spec,
+                                 _snapshot(spec.parent)))
+            return out
+        return write
+
+    saved = {m: m.write_text_atomic for m in (cmd_verify, dmp_verify)}
+    for m, w in saved.items():
+        m.write_text_atomic = recording(w)
+    yield
+    for m, w in saved.items():
+        m.write_text_atomic = w
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if not _WRITTEN or os.environ.get("CDMP_SKIP_RECHECK"):
+        return
+    import json
+
+    from certificates.check import check_file
+
+    mismatches, checked = [], 0
+    for cert, text, spec, files in _WRITTEN:
+        if _file_bytes(cert) != text or spec not in files or _snapshot(spec.parent) != files:
+            continue  # edited since (a tampering or staleness test)
+        want = "valid" if json.loads(text).get("status") == "certified" else "not certified"
+        try:
+            got = check_file(cert, spec).status
+        except Exception as err:  # noqa: BLE001 - reported below
+            got = f"error {type(err).__name__}: {err}"
+        checked += 1
+        if got != want:
+            mismatches.append(f"{cert}: verify wrote {want!r}, check says {got!r}")
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.ensure_newline()
+        reporter.write_line(f"re-checked {checked} certificate(s) written by cdmp verify "
+                            f"during the tests: {len(mismatches)} disagreement(s)")
+        for line in mismatches:
+            reporter.write_line("  " + line)
+    if mismatches:
+        session.exitstatus = 1

@@ -156,3 +156,242 @@ def test_gate_reports_every_item_when_one_cannot_be_rechecked(tmp_path, capsys):
     assert "2/4 certified" in out
     assert check_file(tv.with_suffix(".cert.json")).status == "invalid"
     assert main(["check", str(tv.with_suffix(".cert.json"))]) == 1
+
+
+# --- 4. definedness is checked on the expressions as written -------------------------------
+@pytest.mark.parametrize("f", [
+    "-sqrt(x)*sqrt(x)",                 # CasADi folds to -x
+    "-(x**0.5)**2",                     # likewise
+    "-x**0.5*x**0.5",
+    "-x + 0*log(x)",                    # folds to -x
+    "-x + log(x) - log(x)",
+    "-x*x/x",                           # folds to -x; undefined at 0
+    "-(1/x)*x*x",
+    "-x + x**-1*x - 1",
+    "-x*exp(log(x))/x",
+    "-asin(sin(x)) + 0*acos(3*x)",      # acos of values outside [-1, 1]
+    "-x + 0*tan(2*x)",                  # tan has a pole at x = pi/4 < 1
+])
+def test_simplified_away_domain_restrictions_are_refused(tmp_path, f):
+    p = spec(tmp_path, ONE_D.format(f=f))
+    code, doc = verify(p)
+    assert code == 1 and doc["status"] != "certified", f
+    assert "not proven defined" in doc["reason"] or "not proven finite" in doc["reason"]
+    code, doc = verify(spec(tmp_path, ONE_D.format(f=f) + "metric: [[1]]\nrate: 1\n", "c.yaml"))
+    assert code == 1 and doc["status"] != "certified", f
+
+
+@pytest.mark.parametrize("f, box", [("-sqrt(x)*sqrt(x)", "[0, 1]"), ("-x*x/x", "[0.5, 1]"),
+                                    ("-x + 0*log(x)", "[0.25, 2]"),
+                                    ("-x + 0*tan(x)", "[-1, 1]")])
+def test_where_the_expression_is_defined_it_is_certified(tmp_path, f, box):
+    p = spec(tmp_path, f"system: {{states: [x], dynamics: {{x: \"{f}\"}}}}\n"
+                       f"region: {{box: {{x: {box}}}}}\nmetric: [[1]]\nrate: 0.9\n")
+    code, doc = verify(p)
+    assert code == 0, doc["reason"]
+    assert check_file(p.with_suffix(".cert.json")).status == "valid"
+
+
+def test_a_metric_is_checked_as_written_too(tmp_path):
+    p = spec(tmp_path, ONE_D.format(f="-x") + "metric: [[\"1 + 0*sqrt(x)\"]]\nrate: 1\n")
+    code, doc = verify(p)
+    assert code == 1 and "metric[0][0]" in doc["reason"]
+
+
+# --- relatives: a constant is the number written, never a folded float ----------------------
+@pytest.mark.parametrize("f, claim, holds", [
+    ("-3*(0.3333333333333333*x)", "1", False),            # exactly 0.9999999999999999
+    ("-3*(0.3333333333333333*x)", "0.9999999999999999", True),
+    ("-0.1*x*3", "0.3", True),                            # CasADi: 0.30000000000000004
+    ("-0.1*x*3", "0.30000000000000004", False),
+    ("-0.3*x", "0.3", True),                              # the float 0.3 is below 3/10
+    ("-0.1*x", "0.10000000000000001", False),             # the float 0.1 is above 1/10
+    ("-(x*0.1 + x*0.2)", "0.3", True),
+    ("-(x*0.1 + x*0.2)", "0.30000000000000004", False),
+    ("-a*x", "0.10000000000000001", False),               # a parameter: a = 0.1 exactly
+    ("-x/3*3", "1", True),
+    ("-x/49*49", "1", True),                              # 1/49*49 is 0.9999999999999999 in floats
+    ("-x*(1 + 1e-17)", "1.00000000000000001", True),
+    ("-x*(1 + 1e-17)", "1.000000000000000011", False),
+])
+def test_constants_are_exact_decimals(tmp_path, f, claim, holds):
+    text = (f"system: {{states: [x], parameters: {{a: 0.1}}, dynamics: {{x: \"{f}\"}}}}\n"
+            f"region: {{box: {{x: [-1, 1]}}}}\nmetric: [[1]]\nrate: {claim}\n")
+    code, doc = verify(spec(tmp_path, text))
+    assert (code == 0) is holds, (f, claim, doc["reason"])
+    assert doc["claim_holds"] is holds
+    assert check_file(tmp_path / "spec.cert.json").status == ("valid" if holds else
+                                                               "not certified")
+
+
+def test_region_bounds_are_rounded_outward(tmp_path):
+    """The proven box contains the decimals as written (0.9 is above the float 0.9)."""
+    p = spec(tmp_path, "system: {states: [x], dynamics: {x: \"-x\"}}\n"
+                       "region: {box: {x: [0.9, 1.1]}}\n")
+    _, doc = verify(p)
+    lo, hi = doc["region"]["box"][0]
+    assert Fraction(lo) <= Fraction("0.9") and Fraction(hi) >= Fraction("1.1")
+
+
+def test_irrational_constants_are_enclosed(tmp_path):
+    """pi is not the float pi: a claim between the two is not certified."""
+    import math
+
+    between = Fraction(math.pi) + Fraction(1, 10**17)  # math.pi < between < pi
+    assert Fraction(math.pi) < between < Fraction("3.14159265358979323846")
+    p = spec(tmp_path, ONE_D.format(f="-pi*x") + f"metric: [[1]]\nrate: {float(between)!r}\n")
+    assert verify(p)[0] == 1
+
+
+# --- 3. periodic states are proven periodic, not declared -----------------------------------
+HOPF_POLAR = ("system: {{states: [r, theta], dynamics: {{r: \"{fr}\", theta: \"1\"}}}}\n"
+              "region: {{box: {{r: [0.9, 1.1], theta: [0, {width}]}}, periodic: [theta]}}\n"
+              "property: transverse_contraction\n")
+TWO_PI = "6.283185307179586"
+
+
+def test_a_non_periodic_metric_on_a_glued_box_is_refused_and_a_forgery_is_invalid(tmp_path):
+    text = HOPF_POLAR.format(fr="r*(1 - r**2)", width=TWO_PI) + (
+        "metric: [[\"exp(-1.2*theta)/r**2\", 0], [0, \"exp(-1.2*theta)\"]]\nrate: 2.02\n"
+        "options: {budget: 20000}\n")
+    p = spec(tmp_path, text)
+    code, doc = verify(p)
+    assert code == 1 and doc["status"] != "certified"
+    assert "periodic state 'theta'" in doc["reason"] and "metric[0][0]" in doc["reason"]
+    cert = forge(p.with_suffix(".cert.json"), status="certified", reason=None,
+                 claim_holds=True, rate={"exact": "53/25", "float": 2.12})
+    v = check_file(cert)
+    assert v.status == "invalid" and "periodic" in v.reasons[0]
+
+
+@pytest.mark.parametrize("fr, width", [
+    ("r*(1 - r**2) + 0.01*theta", TWO_PI),          # f not periodic
+    ("r*(1 - r**2) + 0.01*sin(theta)", "3.0"),      # box narrower than the period
+    ("r*(1 - r**2) + 0.01*sin(theta)", "6.28"),     # not one period (2 pi to 12 digits)
+    ("r*(1 - r**2) + 0.01*sin(theta/2)", TWO_PI),   # period 4 pi
+])
+def test_non_periodic_dynamics_are_refused_by_every_method(tmp_path, fr, width):
+    for tail in ("", "metric: [[\"1/r**2\", 0], [0, 1]]\n", "options: {method: sos}\n"):
+        code, doc = verify(spec(tmp_path, HOPF_POLAR.format(fr=fr, width=width) + tail))
+        assert code == 1 and doc["status"] != "certified", (fr, width, tail)
+        assert any(w in doc["reason"] for w in ("periodic", "not applicable")), doc["reason"]
+
+
+def test_the_contraction_property_checks_periodicity_too(tmp_path):
+    text = ("system: {states: [x, a], dynamics: {x: \"-x + 0.01*a\", a: \"-0.5*sin(a)\"}}\n"
+            "region: {box: {x: [-1, 1], a: [0, 6.283185307179586]}, periodic: [a]}\n")
+    code, doc = verify(spec(tmp_path, text))
+    assert code == 1 and "periodic state 'a'" in doc["reason"]
+
+
+@pytest.mark.parametrize("fr, width", [
+    ("r*(1 - r**2) + 0.01*r*sin(theta)", TWO_PI),
+    ("r*(1 - r**2) + 0.01*r*cos(2*theta)", "3.141592653589793"),  # half a turn
+    ("r*(1 - r**2) + 0.01*r*sin(2*pi*theta)", "1"),                # period 1, exactly
+])
+def test_periodic_dynamics_are_accepted(width, fr):
+    import casadi as ca
+
+    from certificates.general import general_problem_from_mapping
+    from contraction.periodic import periodicity_problem
+
+    import yaml
+
+    prob = general_problem_from_mapping(yaml.safe_load(HOPF_POLAR.format(fr=fr, width=width)),
+                                        "spec")
+    assert periodicity_problem(prob.system, prob.region) is None
+    m = ca.SX(2, 2)
+    m[0, 0], m[1, 1] = 1, 2 + ca.cos(prob.system.x[1])
+    assert (periodicity_problem(prob.system, prob.region, m) is None) is (width == TWO_PI)
+
+
+def test_one_turn_is_covered_by_the_proven_box(tmp_path):
+    import math
+
+    from certificates.general import load_general_spec
+
+    p = spec(tmp_path, HOPF_POLAR.format(fr="r*(1 - r**2)", width=TWO_PI))
+    hi = load_general_spec(p).region.upper[1]
+    assert hi > 2 * math.pi and Fraction(hi) > Fraction("6.28318530717958647692528")
+    assert hi == math.nextafter(2 * math.pi, 7)
+
+
+def test_forged_sos_metric_reading_a_periodic_state_is_invalid(tmp_path):
+    p = spec(tmp_path, HOPF_POLAR.format(fr="r*(1 - r**2)", width=TWO_PI)
+             + "options: {method: sos}\n")
+    code, doc = verify(p)
+    assert code == 0 and doc["method"] == "sos"
+    cert = p.with_suffix(".cert.json")
+    doc["metric"][1][1] = f"({doc['metric'][1][1]}) + 0*theta**2 + theta"
+    forge(cert, metric=doc["metric"])
+    v = check_file(cert)
+    assert v.status == "invalid"
+
+
+# --- 5. numbers beyond the float range: "not certified", never a traceback -----------------
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _letter_spec(tmp_path, extra: str = "", learned: str | None = None) -> Path:
+    import shutil
+
+    shutil.copy(ROOT / "examples/demos/A.csv", tmp_path / "A.csv")
+    src = f"learned: {learned}" if learned else "demo: A.csv"
+    return spec(tmp_path, extra + f"primitives:\n  A: {{kind: discrete, {src}}}\n"
+                                  "plan:\n  primitive: A\n", "letter.yaml")
+
+
+def test_huge_alpha_s_is_not_certified_cleanly(tmp_path, capsys):
+    p = _letter_spec(tmp_path, "dmp: {alpha_s: 300}\n")
+    code, doc = verify(p)
+    assert code == 1 and doc["status"] == "not certified" and "range" in doc["reason"]
+    assert main(["rollout", str(p), "-o", str(tmp_path / "y.csv")]) == 1
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_alpha_s_beyond_a_representable_basis_is_bad_input(tmp_path, capsys):
+    p = _letter_spec(tmp_path, "dmp: {alpha_s: 700}\n")
+    assert main(["verify", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert "alpha_s" in err and "overflow" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("weight", [1e300, 1.7e308, 1e200])
+def test_huge_weights_are_not_certified_cleanly(tmp_path, weight, capsys):
+    learned = tmp_path / "A.json"
+    assert main(["learn", str(ROOT / "examples/demos/A.csv"), "--kind", "discrete",
+                 "-o", str(learned)]) == 0
+    doc = json.loads(learned.read_text())
+    doc["weights"][3][0] = weight
+    learned.write_text(json.dumps(doc))
+    p = _letter_spec(tmp_path, learned="A.json")
+    code, cert = verify(p)
+    assert code == 1 and "range" in cert["reason"]
+    assert main(["verify", str(learned)]) == 1
+    assert main(["rollout", str(p), "-o", str(tmp_path / "y.csv")]) == 1
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_exact_helpers_take_any_size():
+    from contraction.exact import dyadic_above, sqrt_up, to_float
+
+    for x in (Fraction(10) ** 700, Fraction(1, 10**700), Fraction(2), Fraction(10**30 + 1)):
+        r = sqrt_up(x)
+        assert r * r >= x and (r * (1 - Fraction(1, 2**60))) ** 2 < x
+        d = dyadic_above(x, 24)
+        assert d >= x and d.denominator & (d.denominator - 1) == 0
+    assert to_float(Fraction(10) ** 400) == float("inf")
+    assert to_float(-Fraction(10) ** 400) == float("-inf")
+
+
+def test_forged_huge_numbers_are_invalid_not_a_crash(tmp_path):
+    p = spec(tmp_path, ONE_D.format(f="-x"))
+    assert verify(p)[0] == 0
+    cert = p.with_suffix(".cert.json")
+    big = {"exact": f"{10**400}/1", "float": None}
+    for field in ("rate", "cond"):
+        doc = json.loads(cert.read_text())
+        doc[field] = big if field == "rate" else 1e308
+        doc["metric"] = [[{"exact": f"1/{10**400}", "float": 0.0}]]
+        (tmp_path / "f.json").write_text(json.dumps(seal(doc)))
+        assert check_file(tmp_path / "f.json").status == "invalid"

@@ -120,7 +120,7 @@ def test_moore_greitzer_exact_recheck_and_tampering(mg_cert):
 
 def test_claimed_rates():
     mg = moore_greitzer()
-    c = prove_polynomial_metric(mg, BOX, degree=4, rate=0.3)
+    c = prove_polynomial_metric(mg, BOX, degree=4, rate=Fraction(3, 10))
     assert c.status == "certified" and c.rate == Fraction(3, 10) and c.claim_holds
     # above the equilibrium bound 1/2: no metric can exist
     c = prove_polynomial_metric(mg, BOX, degree=4, rate=0.6)

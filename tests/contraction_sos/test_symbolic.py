@@ -22,12 +22,15 @@ def _state(n=2):
     return ca.SX.sym("x", n), ca.SX.sym("t")
 
 
-def test_short_rationals_are_exact():
+def test_a_float_is_its_binary_value():
     assert float_to_rational(1.5) == sp.Rational(3, 2)
     assert float_to_rational(0.5) == sp.Rational(1, 2)
     assert float_to_rational(3.0) == 3
-    assert float_to_rational(0.1) == sp.Rational(1, 10)
     assert float_to_rational(-2.25) == sp.Rational(-9, 4)
+    # not 1/10: a float in a graph built in Python does not say which decimal it was
+    # meant to be, and every other proof reads it as its binary value too
+    q = float_to_rational(0.1)
+    assert Fraction(q.p, q.q) == Fraction(0.1) != Fraction(1, 10)
 
 
 def test_long_floats_keep_their_binary_value():

@@ -1,0 +1,66 @@
+"""A wall-clock budget for a whole verification (`cdmp verify --timeout`).
+
+`within(seconds)` arms it: Python code is interrupted by SIGALRM (main thread,
+POSIX) with `TimeExpired`, and every solver call asks `remaining()` for its own
+time limit, so a long Clarabel solve stops too. `TimeExpired` derives from
+BaseException on purpose: the broad ``except Exception`` that turns a failed
+optional attempt into a note must not turn a timeout into "not certified for
+another reason".
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import signal
+import threading
+import time
+
+_deadline: float | None = None
+
+
+class TimeExpired(BaseException):
+    """The verification's time budget is spent."""
+
+
+def remaining() -> float | None:
+    """Seconds left (at least a millisecond), or None when no budget is set."""
+    if _deadline is None:
+        return None
+    left = _deadline - time.monotonic()
+    if left <= 0:
+        raise TimeExpired("the time budget is spent")
+    return max(left, 1e-3)
+
+
+def solver_options() -> dict:
+    """Clarabel options that keep one solve within the budget."""
+    left = remaining()
+    return {} if left is None else {"time_limit": left}
+
+
+@contextlib.contextmanager
+def within(seconds: float | None):
+    """Run the block with a budget of `seconds` (None: no budget)."""
+    global _deadline
+    if seconds is None:
+        yield
+        return
+    if not (seconds > 0 and math.isfinite(seconds)):
+        raise ValueError(f"a time budget must be a positive number, got {seconds}")
+    _deadline = time.monotonic() + seconds
+    use_alarm = hasattr(signal, "setitimer") and \
+        threading.current_thread() is threading.main_thread()
+    if use_alarm:
+        def _expire(signum, frame):
+            raise TimeExpired(f"the time budget of {seconds:g} s is spent")
+
+        old = signal.signal(signal.SIGALRM, _expire)
+        signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        _deadline = None
+        if use_alarm:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, old)
