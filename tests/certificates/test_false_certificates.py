@@ -291,11 +291,10 @@ def test_the_contraction_property_checks_periodicity_too(tmp_path):
 ])
 def test_periodic_dynamics_are_accepted(width, fr):
     import casadi as ca
+    import yaml
 
     from certificates.general import general_problem_from_mapping
     from contraction.periodic import periodicity_problem
-
-    import yaml
 
     prob = general_problem_from_mapping(yaml.safe_load(HOPF_POLAR.format(fr=fr, width=width)),
                                         "spec")
