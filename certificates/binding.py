@@ -69,7 +69,8 @@ def dmp_binding(spec, options) -> dict:
 
 def general_binding(problem) -> dict:
     return {"kind": "general", "states": list(problem.names),
-            "parameters": {k: _num(v) for k, v in sorted(problem.parameters.items())},
+            # exact, as written: 0.1 and 0.10000000000000001 are different systems
+            "parameters": dict(sorted(problem.parameters_exact.items())),
             "dynamics": dict(problem.dynamics_text), "region": problem.region.to_dict(),
             "time": None if problem.t_range is None else [_num(v) for v in problem.t_range],
             "property": problem.property,

@@ -391,8 +391,11 @@ def _claim_matches(doc, claim: Fraction | None, rate: Fraction) -> None:
             raise _Invalid("the certificate states a claim the spec does not make")
         return
     if rate < claim:
-        raise _Invalid(f"the spec claims rate {rate_text(claim)}, but the certificate's "
-                       f"rate {rate_text(rate)} is below it: the claim is "
+        a, b = rate_text(claim), rate_text(rate)
+        if a == b:
+            a, b = f"{claim.numerator}/{claim.denominator}", f"{rate.numerator}/{rate.denominator}"
+        raise _Invalid(f"the spec claims rate {a}, but the certificate's "
+                       f"rate {b} is below it: the claim is "
                        "not proven, whatever the file's status says")
     stored = doc.get("claim_rate")
     if stored is None or _frac(stored) != claim or doc.get("claim_holds") is not True:

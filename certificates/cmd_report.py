@@ -7,6 +7,7 @@ Exit codes: 0 written, 2 bad input (one line on stderr, nothing written).
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from certificates.errors import InputError
@@ -36,5 +37,12 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError("command line", "-o", f"{parent} is not a directory")
             break
     doc = load_certificate(args.certificate)  # every input check before anything is written
-    report_files(doc, out, out.with_suffix(".md"), args.certificate)
+    from certificates.check import check_file
+
+    # the report says what the independent checker says, not only what the file says
+    verdict = check_file(args.certificate)
+    report_files(doc, out, out.with_suffix(".md"), args.certificate, verdict=verdict)
+    if not verdict.ok:
+        print(f"cdmp: warning: {args.certificate}: cdmp check says {verdict.status}"
+              + (f": {verdict.reasons[0]}" if verdict.reasons else ""), file=sys.stderr)
     return 0

@@ -89,6 +89,8 @@ class GeneralProblem:
     names : tuple of str, length n
         State names.
     parameters : dict of str -> float
+    parameters_exact : dict of str -> str
+        Each parameter as the exact rational it was written as ("1/10").
     t_range : tuple of (float, float) or None
         Time interval for time-varying systems (None: all t >= 0 / not time-varying).
     method : str
@@ -119,6 +121,7 @@ class GeneralProblem:
     dynamics_text: dict[str, str] = field(default_factory=dict)
     description: str = ""
     metric_written: ca.SX | None = None
+    parameters_exact: dict[str, str] = field(default_factory=dict)
 
 
 def load_general_spec(path: str | Path) -> GeneralProblem:
@@ -175,6 +178,7 @@ def general_problem_from_mapping(data: dict, source: str) -> GeneralProblem:
     return GeneralProblem(
         system=system, region=region, property=prop, metric=metric, rate=rate, source=source,
         names=tuple(states), parameters=dict(params), t_range=t_range,
+        parameters_exact={k: f"{q.numerator}/{q.denominator}" for k, q in exact_params.items()},
         metric_text=metric_text, dynamics_text=dict(system.info["dynamics"]),
         description=description, metric_written=metric_written, **opts)
 

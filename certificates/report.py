@@ -188,15 +188,26 @@ def all_nodes(node) -> list:
     return out
 
 
-def build_report(doc: dict, cert_path=None, progress=None) -> Report:
-    """Collect the report's content and render its figures (simulations included)."""
+def build_report(doc: dict, cert_path=None, progress=None, verdict=None) -> Report:
+    """Collect the report's content and render its figures (simulations included).
+
+    `verdict` is the independent checker's (`certificates.check.Verdict`) on the file:
+    the report shows it first, and a file whose "certified" the checker rejects is
+    reported as rejected, never with the file's own word alone.
+    """
     spec_name = doc.get("spec") or "(no spec named)"
     rate, cond = _rate(doc.get("rate")), doc.get("cond")
     rep = Report(doc=doc, title=f"cdmp certificate: {spec_name}", summary=[],
                  tree=certificate_tree(doc), checks=list(doc.get("checks") or []),
                  timings=_timings(doc))
-    rep.summary = [("status", doc["status"]), ("property", doc["property"]),
+    status = doc["status"]
+    if verdict is not None and not verdict.ok and status == "certified":
+        status = f"rejected by cdmp check ({verdict.status}; the file says certified)"
+    rep.summary = [("status", status), ("property", doc["property"]),
                    ("rate", _rate_text(doc.get("rate")))]
+    if verdict is not None:
+        rep.summary.insert(0, ("independent check (cdmp check)", verdict.status + (
+            ": " + "; ".join(verdict.reasons) if verdict.reasons else "")))
     if doc.get("claim_rate") is not None:
         holds = doc.get("claim_holds")
         rep.summary.append(("claim", f"rate {_fmt(_rate(doc['claim_rate']))} "
@@ -229,8 +240,9 @@ def build_report(doc: dict, cert_path=None, progress=None) -> Report:
         rep.metric_text = problem.metric_text
         rep.parameters = ", ".join(f"{k} = {v:g}" for k, v in problem.parameters.items())
     if problem is not None:
-        _figures(rep, problem, spec_path, is_dmp, rate if doc["status"] == "certified" else None,
-                 cond, progress)
+        shown = rate if doc["status"] == "certified" and (verdict is None or verdict.ok) \
+            else None
+        _figures(rep, problem, spec_path, is_dmp, shown, cond, progress)
     return rep
 
 
@@ -519,15 +531,17 @@ def write_report(rep: Report, html_path, md_path) -> list[Path]:
     return [html_path, md_path, *written]
 
 
-def report_files(doc: dict, html_path, md_path, cert_path=None, *, announce=print) -> list:
+def report_files(doc: dict, html_path, md_path, cert_path=None, *, announce=print,
+                 verdict=None) -> list:
     """Build and write a report, with a progress bar on a terminal; announce the files.
 
-    `announce` gets one line naming the files written (None: say nothing).
+    `announce` gets one line naming the files written (None: say nothing); `verdict`
+    as in `build_report`.
     """
     from certificates.cmd_verify import _progress_bar, _want_progress
 
     with _progress_bar(enabled=_want_progress()) as progress:
-        rep = build_report(doc, cert_path, progress)
+        rep = build_report(doc, cert_path, progress, verdict)
     paths = write_report(rep, html_path, md_path)
     if announce is not None:
         extra = f" (+ {len(paths) - 2} PNG in {paths[2].parent})" if len(paths) > 2 else ""

@@ -16,14 +16,14 @@ from contraction.errors import BeyondRange
 
 
 def rate_text(q: Fraction) -> str:
-    """A rate for a message, never rounded out of recognition: its shortest decimal
-    when that is exactly it (``1.0000000000001``), else that decimal and the exact
-    rational (a claim 1e-20 above 1 does not print as 1)."""
+    """A rate for a message, never rounded out of recognition: a float (a proven bound)
+    as Python prints it, a decimal (a claim) digit for digit (a claim 1e-20 above 1
+    does not print as 1), anything else as a float and its exact rational."""
     try:
         r = repr(float(q))
     except OverflowError:
         return str(q)
-    if Fraction(r) == q:
+    if Fraction(r) == q or Fraction(float(q)) == q:  # a float: its repr names it
         return r
     d, k = q.denominator, 0
     while d % 10 == 0 or d % 5 == 0 or d % 2 == 0:

@@ -183,6 +183,10 @@ def ipow(a, b):
         return ipow_int(a, int(b[0].unique_fmpz()))
     if b[0] == b[1] and b[0] == arb(0.5):
         return isqrt(a)
+    if a[0] >= 0 and b[0] > 0:
+        # a^b (a >= 0, b > 0) is monotone in each argument: extremes at the corners,
+        # with 0^b = 0 (exp(b log a) has no enclosure at a = 0)
+        return _hull([ZERO if x == 0 else (y * x.log()).exp() for x in a for y in b])
     return iexp(imul(b, ilog(a)))
 
 

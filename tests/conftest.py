@@ -78,6 +78,16 @@ def _snapshot(folder: Path) -> dict:
     return out
 
 
+def _real_verifier() -> bool:
+    """False while a test stands a fake verifier in for `contraction.verify`."""
+    import importlib
+
+    import contraction
+
+    real = importlib.import_module("contraction.verify").verify
+    return contraction.__dict__.get("verify", real) is real
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _record_written_certificates():
     import json
@@ -91,7 +101,8 @@ def _record_written_certificates():
                 doc = json.loads(text)
             except ValueError:
                 return out
-            if isinstance(doc, dict) and doc.get("format") == "cdmp-certificate":
+            if isinstance(doc, dict) and doc.get("format") == "cdmp-certificate" and \
+                    _real_verifier():
                 spec = Path(str(doc.get("spec", "")))
                 if not spec.is_absolute():
                     spec = Path.cwd() / spec

@@ -394,3 +394,25 @@ def test_forged_huge_numbers_are_invalid_not_a_crash(tmp_path):
         doc["metric"] = [[{"exact": f"1/{10**400}", "float": 0.0}]]
         (tmp_path / "f.json").write_text(json.dumps(seal(doc)))
         assert check_file(tmp_path / "f.json").status == "invalid"
+
+
+# --- relatives: what a person reads says what the checker says -----------------------------
+def test_report_of_a_forged_certificate_says_it_is_rejected(tmp_path, capsys):
+    p = spec(tmp_path, REFUTED_2D)
+    verify(p)
+    cert = forge(p.with_suffix(".cert.json"), status="certified", claim_holds=True,
+                 reason=None)
+    capsys.readouterr()
+    assert main(["report", str(cert), "-o", str(tmp_path / "r.html")]) == 0
+    html = (tmp_path / "r.html").read_text()
+    assert "rejected by cdmp check" in html and "independent check" in html
+    assert "cdmp check says invalid" in capsys.readouterr().err
+
+
+def test_a_parameter_written_differently_is_a_different_binding(tmp_path):
+    text = ("system: {{states: [x], parameters: {{a: {a}}}, dynamics: {{x: \"-a*x\"}}}}\n"
+            "region: {{box: {{x: [-1, 1]}}}}\nmetric: [[1]]\nrate: 0.1\n")
+    p = spec(tmp_path, text.format(a="0.10000000000000001"))
+    assert verify(p)[0] == 0
+    p.write_text(text.format(a="0.1"))  # the same float, another number
+    assert check_file(p.with_suffix(".cert.json")).status == "stale"

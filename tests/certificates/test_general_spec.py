@@ -79,7 +79,8 @@ def test_hopf_spec_loads_with_states_in_order_and_parameters_substituted(tmp_pat
     assert p.parameters == {"gamma": 1.5, "tau": 2.0}
     assert p.system.info["parameters"] == {"gamma": 1.5, "tau": 2.0}
     assert p.system.info["source"] == p.source == str(tmp_path / "spec.yaml")
-    assert p.region.lower == (0.5, 0.0) and p.region.upper == (2.0, 6.283185307179586)
+    # one turn: the float 2 pi is below 2 pi, so the periodic bound is rounded up past it
+    assert p.region.lower == (0.5, 0.0) and p.region.upper == (2.0, 6.283185307179587)
     assert p.region.periodic == (1,)
     assert p.property == "transverse_contraction"
     assert p.rate == Fraction(2, 5)  # exactly the decimal written, not the float 0.4
