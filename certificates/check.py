@@ -276,6 +276,7 @@ class _DMPContext:
         if not is_positive_definite(q):
             raise _Invalid("the transformation system's metric does not prove its rate")
         _cond_at_least(stored, [(m, Fraction(1))], "transformation system")
+        _cond_within(m, self.opts.cond_bound, "the transformation system's metric")
         self.trans = (m, rate)
         self.v.checks.append(f"transformation system: A^T M + M A <= -2*{float(rate):.6g} M "
                              "exactly (rational LDL^T)")
@@ -288,8 +289,9 @@ class _DMPContext:
         if p.kind == "discrete":
             want = self.structure.discrete_rates.get(label)
             if rate != want or _fmat(stored.get("metric")) != [[1]]:
-                raise _Invalid(f"discrete phase {label}: rate {float(rate)} is not the graph's "
-                               f"alpha_s/(tau k) = {None if want is None else float(want)}")
+                raise _Invalid(f"discrete phase {label}: rate {rate_text(rate)} is not the "
+                               "graph's alpha_s/(tau k) = "
+                               f"{None if want is None else rate_text(want)}")
             region = {"box": [[0.0, 1.0]], "states": [f"{label}.s"]}
             if stored.get("region") != region:
                 raise _Invalid(f"discrete phase {label}: region edited (must be s in [0, 1])")
@@ -376,6 +378,17 @@ def _cond_at_least(stored, blocks, what) -> None:
         raise _Invalid(f"{what}: stored cond(M) {cond} is below the recomputed bound {bound:.6g}")
 
 
+def _cond_within(m, bound, what) -> None:
+    """A searched metric must meet the spec's cond_bound, rigorously (as the search does)."""
+    if bound is None:
+        return
+    from contraction.exact import condition_bound
+
+    c = condition_bound(m)
+    if c is None or not c <= bound:
+        raise _Invalid(f"{what}: cond(M) <= {c} is not within the spec's cond_bound {bound:g}")
+
+
 def _sha256(path) -> str:
     import hashlib
 
@@ -432,13 +445,15 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
     if prop != problem.property:
         raise _Invalid("stored property differs from the spec's")
     sos = (doc.get("extra") or {}).get("sos")
+    if prop == "transverse_contraction" and not sysm.is_autonomous:
+        raise _Invalid("transverse contraction is certified for autonomous systems only")
     if problem.metric is not None:
         M = problem.metric_written  # a claim about the spec's own metric: re-prove that one
         if metric != sysm.expression_strings(M):
             raise _Invalid("stored metric differs from the spec's metric")
-        from contraction.periodic import periodicity_problem
+        from contraction.wellposed import metric_problem
 
-        why = periodicity_problem(sysm, region, M)
+        why = metric_problem(sysm, region, M, prop, problem.t_range)
         if why is not None:
             raise _Invalid(why)
     elif doc.get("method") == "sos" and isinstance(sos, dict):
@@ -451,6 +466,12 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
                                                    property=prop)
         if not ok:
             raise _Invalid(f"SOS certificate does not re-check exactly: {reason}")
+        if problem.cond_bound is not None:  # the spec asked for it: kappa I >= M >= eps I
+            kappa, eps = sos.get("kappa"), sos.get("eps_metric")
+            if kappa is None or eps is None or \
+                    not _frac(kappa) / _frac(eps) <= Fraction(problem.cond_bound):
+                raise _Invalid(f"the SOS metric's cond(M) bound is not within the spec's "
+                               f"cond_bound {problem.cond_bound:g}")
         v.checks += list(checks)
         return
     elif isinstance(metric, list) and metric and isinstance(metric[0], list) and \
@@ -459,6 +480,7 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
         if not is_positive_definite(M):
             raise _Invalid("stored metric is not positive definite")
         _cond_at_least(doc, [(M, Fraction(1))], "metric")
+        _cond_within(M, problem.cond_bound, "the metric")
     else:
         # cdmp verify writes a state-dependent metric only with its SOS proof, or as the
         # spec's own metric; anything else is not something this checker re-proves

@@ -21,8 +21,20 @@ class _Parser(argparse.ArgumentParser):
         raise InputError("command line", "", message)
 
 
+def version() -> str:
+    """The installed cdmp's version (the source tree's when it is not installed)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("cdmp")
+    except PackageNotFoundError:
+        return "0.1.0+source"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cdmp", description="Contraction-certified Dynamic Movement Primitives")
+    parser.add_argument("--version", action="version", version=f"cdmp {version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in SUBCOMMANDS:
         mod = importlib.import_module(f"certificates.cmd_{name}")
@@ -33,8 +45,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        if not argv:  # a bare `cdmp` asks what it can do
+            parser.print_help()
+            return 0
+        args = parser.parse_args(argv)
         return int(args._run(args))
     except InputError as err:
         print(f"cdmp: error: {err}", file=sys.stderr)

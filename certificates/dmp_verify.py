@@ -17,7 +17,6 @@ from certificates.cmd_verify import (
     write_verify_report,
 )
 from certificates.spec import load_dmp_spec, options_from_spec
-from contraction.errors import PreconditionError
 from dmp.certify import certify
 from dmp.compose import build
 
@@ -52,10 +51,7 @@ def summarize(cert, spec, system) -> dict:
 
 
 def verify_dmp_spec(path: Path, args) -> int:
-    try:
-        spec = load_dmp_spec(path)
-    except PreconditionError as err:
-        return _precondition_failed(err, path, args)
+    spec = load_dmp_spec(path)  # a violated precondition is bad input: exit 2, as rollout
     opts = options_from_spec(path)
     from certificates.cmd_verify import _progress_bar, _want_progress
 
@@ -117,18 +113,6 @@ def _print_cross_check(c: dict) -> None:
     print(f"    composed metric re-proven: rate {num(c['composed_metric_rate'])}; own metric "
           f"searched: rate {num(c['monolithic_rate'])}; sampled spectral bound "
           f"{num(c['spectral_bound'])}; {'tight' if c['tight'] else 'not tight'}")
-
-
-def _precondition_failed(err, path: Path, args) -> int:
-    """A theorem's precondition fails: not certified (exit 1), nothing written."""
-    reason = f"precondition failed: {err.field}: {err.expected}"
-    if args.json:
-        print(json.dumps({"spec": str(path), "status": "not certified",
-                          "property": "contraction", "rate": None, "region": {},
-                          "reason": reason, "ok": False}, indent=2))
-    else:
-        print(f"{path}: not certified: {reason}")
-    return 1
 
 
 def _strip(doc):

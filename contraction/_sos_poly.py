@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import math
+from decimal import Decimal, InvalidOperation
 from fractions import Fraction
 from itertools import combinations_with_replacement
 
@@ -199,7 +200,13 @@ def parse_polynomial(text: str, names) -> dict:
             return walk(node.body)
         if isinstance(node, ast.Constant) and type(node.value) in (int, float):
             v = node.value
-            return const(Fraction(str(v)) if isinstance(v, float) else v)
+            if isinstance(v, float):  # the digits as written, not the float they round to
+                seg = ast.get_source_segment(str(text), node)
+                try:
+                    return const(Fraction(Decimal(seg.replace("_", ""))))
+                except (InvalidOperation, AttributeError, ValueError):
+                    return const(Fraction(str(v)))
+            return const(v)
         if isinstance(node, ast.Name):
             if node.id not in names:
                 raise ValueError(f"unknown name {node.id!r} in {text!r}")

@@ -12,11 +12,10 @@ from contraction.certificate import CERTIFIED, NOT_CERTIFIED, REFUTED, Certifica
 from contraction.exact import rate_text
 from contraction.fixed_metric import certify_fixed_metric, exact_constant_rate, extended_box
 from contraction.invariance import prove_forward_invariant, prove_no_equilibrium
-from contraction.periodic import periodicity_problem
 from contraction.prove import sample_points
 from contraction.region import Box
 from contraction.system import System
-from contraction.wellposed import field_problem
+from contraction.wellposed import field_problem, metric_problem
 
 
 def exact_claim(rate) -> Fraction:
@@ -53,31 +52,18 @@ def check_metric(system: System, region: Box, metric: ca.SX, property: str = "co
     """
     t0 = time.perf_counter()
     metric = ca.SX(metric)
-    n = system.n
     claim = None if claimed_rate is None else exact_claim(claimed_rate)
     base = dict(property=property, region=region.to_dict(),
                 metric=system.expression_strings(metric), method="given-metric",
                 claim_rate=claim)
-    if metric.shape != (n, n):
-        return Certificate(status=NOT_CERTIFIED, reason=f"metric has shape {metric.shape}, "
-                           f"expected ({n}, {n})", **base)
-    if not system.is_autonomous and t_range is None:
-        return Certificate(status=NOT_CERTIFIED, reason="the vector field depends on t: "
-                           "give t_range", **base)
     free = {str(v) for v in ca.symvar(metric)}
     known = {str(v) for v in ca.symvar(system.x)} | {str(v) for v in ca.symvar(system.t)}
     if system.as_written is not None:  # a metric parsed with the system's constants
         known |= {str(v) for v in ca.symvar(system.as_written.p)}
     if not free <= known:
         raise ValueError(f"metric depends on undeclared symbols {sorted(free - known)}")
-    if property == "transverse_contraction" and not (
-            system.is_autonomous and not ca.depends_on(metric, system.t)):
-        return Certificate(status=NOT_CERTIFIED, reason="transverse contraction needs an "
-                           "autonomous system and a time-invariant metric", **base)
-    if system.is_autonomous and ca.depends_on(metric, system.t):
-        return Certificate(status=NOT_CERTIFIED, reason="a time-dependent metric for an "
-                           "autonomous vector field is not supported", **base)
-    why = field_problem(system, region, t_range) or periodicity_problem(system, region, metric)
+    why = metric_problem(system, region, metric, property, t_range) or \
+        field_problem(system, region, t_range)
     if why is not None:
         return Certificate(status=NOT_CERTIFIED, reason=why, **base)
     metric = (metric + metric.T) / 2

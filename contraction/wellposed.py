@@ -34,13 +34,26 @@ def state_jump(system: System) -> str | None:
     does; an operation from `interval_graph.DISCONTINUOUS` on such a value may make f
     discontinuous in x. (Conservative: ``x * sign(x)`` is continuous but refused.)
     """
-    fn = ca.Function("wp", [system.x, system.t], [system.f])
+    return jump(system.f, system, time_too=False)
+
+
+def jump(expr: ca.SX, system: System, time_too: bool) -> str | None:
+    """Name of an operation of `expr` that may jump in the state (and in time, with
+    `time_too`), or None; see `state_jump`."""
+    inputs = [system.x, system.t]
+    p = getattr(system.as_written, "p", None)
+    if p is not None and p.numel():
+        inputs.append(p)
+    try:
+        fn = ca.Function("wp", inputs, [ca.SX(expr)])
+    except RuntimeError:
+        return "an undeclared symbol"
     tainted: dict[int, bool] = {}
     for k in range(fn.n_instructions()):
         op = fn.instruction_id(k)
         ins, outs = fn.instruction_input(k), fn.instruction_output(k)
         if op == ca.OP_INPUT:
-            val = ins[0] == 0  # input 0 is x, input 1 is t
+            val = ins[0] == 0 or (time_too and ins[0] == 1)  # input 0 is x, 1 is t
         elif op == ca.OP_CONST:
             val = False
         elif op == ca.OP_OUTPUT:
@@ -69,12 +82,14 @@ def field_problem(system: System, region: Box, t_range=None, budget: int = 256) 
     if op is not None:
         return (f"f may be discontinuous in the state (operation {op!r} on a state-dependent "
                 "value): contraction needs a continuous vector field")
+    if not system.is_autonomous and t_range is None:
+        # definedness, finiteness and every rate proof need a bounded time range
+        return ("the vector field depends on t: give t_range (region.time), over which "
+                "time is an interval coordinate")
     why = periodicity_problem(system, region)
     if why is not None:
         return why
     inputs = [system.x] + ([system.t] if not system.is_autonomous else [])
-    if not system.is_autonomous and t_range is None:
-        return None  # the callers refuse a time-varying system without t_range
     lifted = lift(system)
     ifun = IntervalFunction(lifted.f, inputs + [lifted.p])
     p_args = lifted.interval_args()
@@ -96,6 +111,35 @@ def field_problem(system: System, region: Box, t_range=None, budget: int = 256) 
         if why is not None:
             return why
     return None
+
+
+def metric_problem(system: System, region: Box, metric: ca.SX, prop: str,
+                   t_range=None) -> str | None:
+    """Why a state-dependent metric is not one the proofs apply to, or None.
+
+    The conditions the verifier and the independent checker share: the shape; a
+    time-varying system needs a time range; transverse contraction needs an
+    autonomous system and a time-invariant metric; M must not jump (in the state or
+    in time: the derivative of a jump is invisible to dM/dt, and a metric that
+    drops along the flow and jumps back up "proves" any rate); M must be periodic in
+    every periodic state.
+    """
+    n = system.n
+    metric = ca.SX(metric)
+    if metric.shape != (n, n):
+        return f"metric has shape {metric.shape}, expected ({n}, {n})"
+    if not system.is_autonomous and t_range is None:
+        return "the vector field depends on t: give t_range"
+    if prop == "transverse_contraction" and not (
+            system.is_autonomous and not ca.depends_on(metric, system.t)):
+        return "transverse contraction needs an autonomous system and a time-invariant metric"
+    if system.is_autonomous and ca.depends_on(metric, system.t):
+        return "a time-dependent metric for an autonomous vector field is not supported"
+    op = jump(metric, system, time_too=True)
+    if op is not None:
+        return (f"the metric may be discontinuous (operation {op!r} on a state- or "
+                "time-dependent value): a metric must be continuous")
+    return periodicity_problem(system, region, metric)
 
 
 _DOMAIN_TEXT = {"nonneg": "a possibly negative value", "pos": "a possibly non-positive value",
@@ -126,4 +170,4 @@ def _domain_problem(kind, expr, what, inputs, p_args, lo, hi, budget) -> str | N
             f"{_DOMAIN_TEXT[kind]} (near {where})")
 
 
-__all__ = ["field_problem", "state_jump"]
+__all__ = ["field_problem", "metric_problem", "state_jump"]

@@ -97,12 +97,18 @@ def structure_checks(dsys) -> Structure | str:
             d = rows[:, sl]
             if not d.is_constant() or not float(ca.DM(d)) < 0:
                 return f"discrete phase {label} has no constant negative Jacobian"
-            rates[label] = -Fraction(float(ca.DM(d)))
+            # exactly, from the phase's own graph with its constants unfolded: CasADi's
+            # Jacobian rounds alpha_s/(tau k) once more than the system computes it
+            phase = System(x=sysm.x[sl], f=sysm.f[sl], t=sysm.t, names=(label,))
+            exact = exact_jacobian(phase)
+            if exact is None or not exact[0][0] < 0:
+                return f"discrete phase {label} has no exact constant negative Jacobian"
+            rates[label] = -exact[0][0]
     checks = ["graph structure (exact, symbolic): constant transformation block equal, float "
               "for float, to the proven system; canonical systems depend only on their own "
               "state (and t)",
-              "discrete phases: constant Jacobian on the built graph (its exact value is the "
-              "rate)", "rhythmic phases: graph identical (casadi.is_equal) to the proven Hopf "
+              "discrete phases: constant Jacobian on the built graph (its exact value, with "
+              "the graph's constants unfolded, is the rate)", "rhythmic phases: graph identical (casadi.is_equal) to the proven Hopf "
               "form; the rest of the system reads each oscillator only through its unit "
               "vector (x1, x2)/r (graph identical to it), which does not change with the "
               "radius: zero coupling from the radius"]

@@ -138,10 +138,11 @@ def test_honest_refusal_is_not_certified_and_downgrade_without_reason_is_invalid
 def test_gate_reports_every_item_when_one_cannot_be_rechecked(tmp_path, capsys):
     good = spec(tmp_path, ONE_D.format(f="-x"), "a_good.yaml")
     assert verify(good)[0] == 0
-    tv = spec(tmp_path, ONE_D.format(f="-x + 0.1*sin(t)"), "b_time.yaml")  # no region.time
+    # no region.time, and a Jacobian that depends on t: nothing can re-prove it
+    tv = spec(tmp_path, ONE_D.format(f="-(1 + 0.5*sin(t))*x"), "b_time.yaml")
     code, doc = verify(tv)
     assert code == 1 and "t_range" in doc["reason"]
-    forge(tv.with_suffix(".cert.json"), status="certified", reason=None,
+    forge(tv.with_suffix(".cert.json"), status="certified", reason=None, cond=2.0,
           rate={"exact": "1/2", "float": 0.5}, metric=[[{"exact": "1/1", "float": 1.0}]])
     also = spec(tmp_path, ONE_D.format(f="-3*x"), "c_also.yaml")
     assert verify(also)[0] == 0
@@ -416,3 +417,105 @@ def test_a_parameter_written_differently_is_a_different_binding(tmp_path):
     assert verify(p)[0] == 0
     p.write_text(text.format(a="0.1"))  # the same float, another number
     assert check_file(p.with_suffix(".cert.json")).status == "stale"
+
+
+# --- found by an adversarial review of the fixes above ---------------------------------------
+def _exact(q) -> dict:
+    q = Fraction(q)
+    return {"exact": f"{q.numerator}/{q.denominator}", "float": float(q)}
+
+
+@pytest.mark.parametrize("text", [
+    # a rotation on the circle "contracts" in a metric that drops along the flow and
+    # jumps back up at the branch cut: no continuous periodic metric gives a rate > 0
+    "system: {states: [th], dynamics: {th: \"1\"}}\n"
+    "region: {box: {th: [-3.141592653589793, 3.141592653589793]}, periodic: [th]}\n"
+    "metric: [[\"10 - atan2(sin(th), cos(th))\"]]\nrate: 0.03\n",
+    # a repelling cycle (Floquet exponent +0.05) "transversely contracting"
+    "system: {states: [x, th], dynamics: {x: \"0.05*x\", th: \"1\"}}\n"
+    "region: {box: {x: [-1, 1], th: [-3.141592653589793, 3.141592653589793]}, "
+    "periodic: [th]}\nproperty: transverse_contraction\n"
+    "metric: [[\"4 - atan2(sin(th), cos(th))\", 0], [0, 1]]\nrate: 0.01\n",
+    # a rotation in the plane, whose flow crosses atan2's cut inside the box
+    "system: {states: [x, y], dynamics: {x: \"-y\", y: \"x\"}}\n"
+    "region: {box: {x: [-2, -1], y: [-1, 1]}}\n"
+    "metric: [[\"10 - atan2(y, x)\", 0], [0, \"10 - atan2(y, x)\"]]\nrate: 0.03\n",
+])
+def test_a_metric_that_jumps_is_refused_and_its_forgery_invalid(tmp_path, text):
+    p = spec(tmp_path, text)
+    code, doc = verify(p)
+    assert code == 1 and "discontinuous" in doc["reason"], doc["reason"]
+    cert = forge(p.with_suffix(".cert.json"), status="certified", reason=None, claim_holds=True,
+                 rate=doc["claim_rate"])
+    v = check_file(cert)
+    assert v.status == "invalid" and "discontinuous" in v.reasons[0]
+
+
+def test_a_metric_that_jumps_in_time_is_refused_too():
+    """(Specs cannot write a time-dependent metric; the Python API can.)"""
+    import casadi as ca
+
+    from contraction import Box, System
+    from contraction.verify import verify as api_verify
+
+    x, t = ca.SX.sym("x"), ca.SX.sym("t")
+    s = System(x=x, f=-x + 0 * ca.sin(t) + 0.01 * ca.sin(t), t=t, names=("x",))
+    m = 10 - ca.atan2(ca.sin(t), ca.cos(t))
+    cert = api_verify(s, Box((-1.0,), (1.0,)), metric=m, rate=Fraction(102, 100),
+                      t_range=(0.0, 20.0))
+    assert cert.status != "certified" and "discontinuous" in cert.reason
+
+
+def test_a_composed_phase_rate_is_the_exact_derivative(tmp_path):
+    """CasADi's Jacobian of -(s/10) holds the float 0.1 (above 1/10): a rate 1/10 +
+    5.55e-18 was certified for a system whose phase contracts at exactly 1/10."""
+    import shutil
+
+    shutil.copy(ROOT / "examples/library/primitives/A.json", tmp_path / "A.json")
+    p = spec(tmp_path, "primitives: {A: {kind: discrete, learned: A.json}}\nplan:\n  parallel:\n"
+                       "    - {primitive: A, weight: 0, time_scale: 10.0}\n")
+    code, doc = verify(p)
+    assert code == 0 and Fraction(doc["rate"]["exact"]) == Fraction(1, 10)
+    assert check_file(p.with_suffix(".cert.json")).status == "valid"
+
+
+def test_the_checker_holds_the_spec_to_its_cond_bound(tmp_path):
+    """cond(M) <= 100 allows no positive rate for this critically damped system; a
+    forged metric with cond 6.3e6 proves rate 49 but is not what the spec asks for."""
+    p = spec(tmp_path, "system: {states: [y, z], dynamics: {y: \"z\", z: \"-2500*y - 100*z\"}}\n"
+                       "region: {box: {y: [-1, 1], z: [-1, 1]}}\nrate: 49\n"
+                       "options: {cond_bound: 100}\n")
+    code, doc = verify(p)
+    assert code == 1
+    m = [[_exact("3126301/2"), _exact("122551/4")], [_exact("122551/4"), _exact("2403/4")]]
+    cert = forge(p.with_suffix(".cert.json"), status="certified", reason=None, claim_holds=True,
+                 rate=_exact(49), metric=m, cond=1e7, method="constant-lmi")
+    v = check_file(cert)
+    assert v.status == "invalid" and "cond_bound" in v.reasons[0]
+
+
+def test_the_checker_refuses_transverse_contraction_of_a_time_varying_system(tmp_path):
+    p = spec(tmp_path, "system: {states: [x, y], dynamics: {x: \"10*cos(t) - x\", "
+                       "y: \"10*sin(t) - y\"}}\nregion: {box: {x: [-1, 1], y: [-1, 1]}, "
+                       "time: [0, 6.3]}\nproperty: transverse_contraction\nrate: 0.5\n")
+    code, doc = verify(p)
+    assert code == 1
+    one, zero = _exact(1), _exact(0)
+    cert = forge(p.with_suffix(".cert.json"), status="certified", reason=None, claim_holds=True,
+                 rate=_exact("1/2"), metric=[[one, zero], [zero, one]], cond=1.01,
+                 method="constant-transverse")
+    v = check_file(cert)
+    assert v.status == "invalid" and "autonomous" in v.reasons[0]
+
+
+@pytest.mark.parametrize("f", ["sqrt(x)*sqrt(x) - 2*x + cos(t)", "-x + log(t - 100)"])
+def test_a_time_varying_spec_without_time_range_is_never_valid(tmp_path, f):
+    """Without region.time nothing can be proven defined for all t: the checker's exact
+    path for a constant Jacobian must not skip that."""
+    p = spec(tmp_path, ONE_D.format(f=f) + "rate: 1\n")
+    code, doc = verify(p)
+    assert code == 1 and "t_range" in doc["reason"]
+    cert = forge(p.with_suffix(".cert.json"), status="certified", reason=None, claim_holds=True,
+                 rate=_exact(1), metric=[[_exact(1)]], cond=1.01, method="constant-lmi")
+    v = check_file(cert)
+    assert v.status == "invalid" and "t_range" in v.reasons[0]

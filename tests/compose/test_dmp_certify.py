@@ -219,7 +219,7 @@ PRECONDITIONS = {
 
 
 @pytest.mark.parametrize("case", sorted(PRECONDITIONS))
-def test_failed_precondition_is_not_certified_exit_1(tmp_path, capsys, case):
+def test_failed_precondition_is_bad_input_everywhere(tmp_path, capsys, case):
     from conftest import DEMOS
 
     old, new, fragment = PRECONDITIONS[case]
@@ -230,18 +230,19 @@ def test_failed_precondition_is_not_certified_exit_1(tmp_path, capsys, case):
     spec = tmp_path / "s.yaml"
     spec.write_text(good.replace(old, new))
     code = main(["verify", str(spec), "-o", str(tmp_path / "c.json")])
-    out = capsys.readouterr().out
-    assert code == 1 and "not certified: precondition failed" in out and fragment in out
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and fragment in err and len(err.splitlines()) == 1
     assert not (tmp_path / "c.json").exists()
-    # the same value is bad input for a command that only consumes it
+    # the same value, the same line, the same exit code for every command
     assert main(["rollout", str(spec), "-o", str(tmp_path / "t.csv")]) == 2
+    assert capsys.readouterr().err.strip() == err
 
 
-def test_windows_out_of_order_is_not_certified(tmp_path, capsys):
+def test_windows_out_of_order_is_bad_input(tmp_path, capsys):
     from conftest import DEMOS
 
     spec = tmp_path / "s.yaml"
     spec.write_text(f"primitives:\n  A: {{kind: discrete, demo: {DEMOS}/A.csv}}\nplan:\n"
                     "  sequence:\n    - {primitive: A, window: [0, 2, 1, 3]}\n")
-    assert main(["verify", str(spec)]) == 1
-    assert "t1 <= t2 <= t3 <= t4" in capsys.readouterr().out
+    assert main(["verify", str(spec)]) == 2
+    assert "t1 <= t2 <= t3 <= t4" in capsys.readouterr().err
