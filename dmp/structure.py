@@ -108,7 +108,8 @@ def structure_checks(dsys) -> Structure | str:
               "for float, to the proven system; canonical systems depend only on their own "
               "state (and t)",
               "discrete phases: constant Jacobian on the built graph (its exact value, with "
-              "the graph's constants unfolded, is the rate)", "rhythmic phases: graph identical (casadi.is_equal) to the proven Hopf "
+              "the graph's constants unfolded, is the rate)",
+              "rhythmic phases: graph identical (casadi.is_equal) to the proven Hopf "
               "form; the rest of the system reads each oscillator only through its unit "
               "vector (x1, x2)/r (graph identical to it), which does not change with the "
               "radius: zero coupling from the radius"]
