@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 
+from certificates import __version__
 from certificates.errors import InputError
 
 SUBCOMMANDS = ("learn", "rollout", "verify", "check", "gate", "report")
@@ -21,20 +22,9 @@ class _Parser(argparse.ArgumentParser):
         raise InputError("command line", "", message)
 
 
-def version() -> str:
-    """The installed cdmp's version (the source tree's when it is not installed)."""
-    from importlib.metadata import PackageNotFoundError
-    from importlib.metadata import version as dist_version
-
-    try:
-        return dist_version("cdmp")
-    except PackageNotFoundError:
-        return "0.1.0+source"
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cdmp", description="Contraction-certified Dynamic Movement Primitives")
-    parser.add_argument("--version", action="version", version=f"cdmp {version()}")
+    parser.add_argument("--version", action="version", version=f"cdmp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in SUBCOMMANDS:
         mod = importlib.import_module(f"certificates.cmd_{name}")

@@ -8,7 +8,7 @@ from certificates.check import check_file
 
 NAME = "check"
 HELP = ("re-prove a certificate without the search code; detects tampering and stale "
-        "certificates (exit 0 valid, 1 invalid or stale)")
+        "certificates (exit 0 valid; 1 not certified, invalid or stale)")
 
 
 def add_arguments(p):

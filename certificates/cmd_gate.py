@@ -19,6 +19,8 @@ def add_arguments(p):
     p.add_argument("--jobs", type=int, default=1, help="check in N local processes")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run the checks on a Dask distributed cluster (needs 'distributed')")
+    p.add_argument("--json", action="store_true",
+                   help="print the rows (item, kind, status, detail) as JSON on stdout")
 
 
 def run(args) -> int:
@@ -34,11 +36,18 @@ def run(args) -> int:
             raise InputError("command line", "--scheduler", "needs the 'distributed' package "
                              "(pip install 'cdmp[dask]')") from None
     rows = run_gate(root, args.jobs, args.scheduler)
+    bad = [r for r in rows if not r.ok]
+    if getattr(args, "json", False):
+        import json
+
+        print(json.dumps({"dir": str(root), "certified": len(rows) - len(bad),
+                          "total": len(rows), "ok": bool(rows) and not bad,
+                          "rows": [vars(r) for r in rows]}, indent=2))
+        return 0 if rows and not bad else 1
     if not rows:
         print(f"{root}: no primitive files or specs found")
         return 1
     _table(rows)
-    bad = [r for r in rows if not r.ok]
     print(f"{len(rows) - len(bad)}/{len(rows)} certified" +
           (f"; failing: {', '.join(r.item for r in bad)}" if bad else ""))
     return 1 if bad else 0

@@ -24,6 +24,7 @@ def add_arguments(p):
     p.add_argument("--y-key", default="y", help="NPZ/MAT name of the positions (struct.field ok)")
     p.add_argument("--name", default="", help="primitive name (default: the demo file's stem)")
     p.add_argument("-o", "--output", required=True, help="primitive file to write (.json)")
+    p.add_argument("--json", action="store_true", help="print a summary as JSON on stdout")
 
 
 def run(args) -> int:
@@ -36,6 +37,19 @@ def run(args) -> int:
                      period=args.period, gamma=args.gamma,
                      name=args.name or Path(args.demo).stem, source=args.demo)
     save_primitive(prim, args.output)
+    from dmp.run import reproduction_error
+
+    worst, rms = reproduction_error(prim, t, y)
+    if args.json:
+        import json
+
+        print(json.dumps({"primitive": args.output, "name": prim.name, "kind": prim.kind,
+                          "dims": prim.n_dims, "n_basis": prim.n_basis, "tau": prim.tau,
+                          "fit_error": {"max": worst, "rms": rms,
+                                        "of": "the demo's extent (largest range)"}}, indent=2))
+        return 0
     print(f"learned {prim.kind} primitive '{prim.name}' ({prim.n_dims}-D, {prim.n_basis} basis "
           f"functions, tau = {prim.tau:.4g} s) -> {args.output}")
+    print(f"  fit: its own rollout is off the demo by {100 * worst:.2g} % (max) and "
+          f"{100 * rms:.2g} % (RMS) of the demo's extent")
     return 0

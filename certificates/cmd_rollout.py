@@ -7,7 +7,7 @@ import sys
 import warnings
 
 import dmp
-from certificates.errors import InputError
+from certificates.errors import InputError, warning_line
 from certificates.spec import load_dmp_spec, options_from_spec
 from dmp.io import save_trajectory
 
@@ -26,6 +26,7 @@ def add_arguments(p):
                    help="run on CasADi's virtual machine instead of compiled C")
     p.add_argument("--allow-uncertified", action="store_true",
                    help="roll out a spec that is not certified (virtual machine, warns)")
+    p.add_argument("--json", action="store_true", help="print a summary as JSON on stdout")
 
 
 def _check_paths(args):
@@ -57,13 +58,23 @@ def run(args) -> int:
               file=sys.stderr)
         return 1
     for w in caught:
-        print(f"cdmp: warning: {w.message}", file=sys.stderr)
+        print(warning_line(w.message), file=sys.stderr)
     save_trajectory(traj, args.output)
     if args.plot:
         from dmp.plot import save_plot
 
         save_plot(traj, args.plot, title=args.spec)
     how = "compiled C" if traj.compiled else "CasADi virtual machine"
+    if getattr(args, "json", False):
+        import json
+
+        print(json.dumps({"spec": args.spec, "output": args.output, "plot": args.plot,
+                          "steps": len(traj.t) - 1, "dt": dt, "t_end": float(traj.t[-1]),
+                          "dims": int(traj.y.shape[1]), "compiled": bool(traj.compiled),
+                          "certified": not any(isinstance(w.message, dmp.UncertifiedWarning)
+                                               for w in caught)},
+                         indent=2))
+        return 0
     print(f"rolled out {args.spec}: {len(traj.t) - 1} RK4 steps of {dt:g} s on {how} -> "
           f"{args.output}" + (f", plot {args.plot}" if args.plot else ""))
     return 0

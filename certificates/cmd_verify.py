@@ -36,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("spec", metavar="SPEC.yaml",
                         help="general-system spec (key 'system') or DMP composition spec")
     parser.add_argument("-o", "--output", metavar="CERT.json",
-                        help="write the certificate (atomically, only after a completed run)")
+                        help="write the certificate of the completed attempt, certified or "
+                             "not (atomically); nothing for bad input or a timeout")
     parser.add_argument("--report", metavar="DIR",
                         help="write DIR/report.html (self-contained, plots inline) and "
                              "DIR/report.md with DIR/report_files/*.png")

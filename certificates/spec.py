@@ -69,6 +69,10 @@ def load_dmp_spec(path) -> DMPSpec:
         return DMPSpec(str(path), prim.modulate(), {name: prim}, {name: {"learned": str(path)}})
     data = v.load_mapping(path)
     src = str(path)
+    if "system" in data and "plan" not in data:
+        raise InputError(src, "", "expected a DMP composition spec (keys 'primitives', "
+                         "'plan'); this is a general ODE spec (key 'system'), which cdmp "
+                         "verify proves but which has no plan to roll out")
     v.check_keys(src, "", data, TOP_KEYS, {"primitives", "plan"})
     params = dict(DEFAULTS)
     if "dmp" in data:

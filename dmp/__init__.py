@@ -10,8 +10,8 @@ from dmp.compose import DMPSystem, build
 from dmp.integrate import Trajectory
 from dmp.learn import learn
 from dmp.primitive import Primitive
-from dmp.run import UncertifiedError, rollout
+from dmp.run import UncertifiedError, UncertifiedWarning, rollout
 
 __all__ = ["DMPSystem", "Modulated", "Parallel", "Primitive", "Sequence", "Trajectory",
-           "UncertifiedError", "build", "learn", "parallel", "rollout", "rotation_2d", "sequence",
-           "window"]
+           "UncertifiedError", "UncertifiedWarning", "build", "learn", "parallel", "rollout",
+           "rotation_2d", "sequence", "window"]

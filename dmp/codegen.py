@@ -71,8 +71,15 @@ def compiler() -> str | None:
 @functools.lru_cache(maxsize=8)
 def _compiler(cc: str | None, path: str | None) -> str | None:
     # a PATH search per rollout cost a third of a small rollout; keyed by what it reads
-    for cand in (cc, "gcc", "cc"):
-        found = shutil.which(cand, path=path) if cand else None
+    if cc:
+        found = shutil.which(cc, path=path)
+        if found:
+            return found
+        # $CC names the compiler the user wants: never silently another one
+        warnings.warn(f"cdmp: $CC={cc} is not an executable compiler; falling back to gcc or "
+                      "cc from PATH", RuntimeWarning, stacklevel=4)
+    for cand in ("gcc", "cc"):
+        found = shutil.which(cand, path=path)
         if found:
             return found
     return None

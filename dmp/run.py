@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import warnings
 
+import numpy as np
+
 from dmp import integrate
 from dmp.combine import node_key
 from dmp.compose import DMPSystem
@@ -14,6 +16,10 @@ _certs: dict = {}
 
 class UncertifiedError(RuntimeError):
     """The node has no valid certificate; the message says what failed."""
+
+
+class UncertifiedWarning(RuntimeWarning):
+    """An uncertified node was integrated anyway (``allow_uncertified=True``)."""
 
 
 def certificate_for(node, options: Options | None = None):
@@ -60,6 +66,41 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *, compiled: boo
         if not allow_uncertified:
             raise UncertifiedError(msg)
         warnings.warn(f"cdmp: integrating an uncertified node without compiling it ({msg})",
-                      RuntimeWarning, stacklevel=2)
+                      UncertifiedWarning, stacklevel=2)
         compiled = False
     return integrate.rollout(node, dt, t_end, compiled=compiled)
+
+
+def reproduction_error(prim, t, y) -> tuple[float, float]:
+    """How far a primitive's own unmodulated rollout is from its demonstration.
+
+    Evidence for the user (``cdmp learn`` prints it), not a proof: the rollout runs on
+    CasADi's virtual machine without a certificate. A rhythmic primitive is compared
+    over its second period (the first holds the transient from the start point).
+
+    Parameters
+    ----------
+    prim : Primitive
+    t : array_like, shape (P,)
+    y : array_like, shape (P, n)
+
+    Returns
+    -------
+    (max, rms) : the position error's largest and root-mean-square norm over the
+        demo's samples, as fractions of the demo's extent (its largest range).
+    """
+    t = np.asarray(t, float)
+    y = np.asarray(y, float).reshape(t.size, -1)
+    rel = t - t[0]
+    dt = float(min(1e-3, np.min(np.diff(t))))
+    if prim.kind == "rhythmic":
+        period = 2 * np.pi * prim.tau
+        rel = np.mod(rel, period) + period
+        end = 2 * period
+    else:
+        end = rel[-1]
+    traj = integrate.rollout(prim.modulate(), dt, max(end, dt), compiled=False)
+    got = np.column_stack([np.interp(rel, traj.t, traj.y[:, j]) for j in range(y.shape[1])])
+    err = np.linalg.norm(got - y, axis=1)
+    extent = float(np.ptp(y, axis=0).max()) or 1.0
+    return float(err.max() / extent), float(np.sqrt(np.mean(err**2)) / extent)

@@ -119,9 +119,45 @@ def _record_written_certificates():
         m.write_text_atomic = w
 
 
+def pytest_configure(config):
+    # under pytest-xdist the workers re-check their own certificates and leave the
+    # result here for the controller, which reports it and sets the exit status
+    if not hasattr(config, "workerinput") and "CDMP_RECHECK_DIR" not in os.environ:
+        import tempfile
+
+        os.environ["CDMP_RECHECK_DIR"] = tempfile.mkdtemp(prefix="cdmp-recheck-")
+
+
 def pytest_sessionfinish(session, exitstatus):
-    if not _WRITTEN or os.environ.get("CDMP_SKIP_RECHECK"):
+    import json
+
+    folder = Path(os.environ.get("CDMP_RECHECK_DIR", "."))
+    worker = getattr(session.config, "workerinput", None)
+    if worker is None:  # the controller (or a run without xdist): report everything
+        checked, mismatches = _recheck()
+        for f in sorted(folder.glob("recheck-*.json")):
+            c, m = json.loads(f.read_text())
+            checked, mismatches = checked + c, mismatches + m
+        if not checked:
+            return
+        reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+        if reporter is not None:
+            reporter.ensure_newline()
+            reporter.write_line(f"re-checked {checked} certificate(s) written by cdmp verify "
+                                f"during the tests: {len(mismatches)} disagreement(s)")
+            for line in mismatches:
+                reporter.write_line("  " + line)
+        if mismatches:
+            session.exitstatus = 1
         return
+    result = _recheck()
+    (folder / f"recheck-{worker['workerid']}.json").write_text(json.dumps(result))
+
+
+def _recheck() -> tuple[int, list[str]]:
+    """(certificates re-checked, disagreements) of this process's records."""
+    if not _WRITTEN or os.environ.get("CDMP_SKIP_RECHECK"):
+        return 0, []
     import json
 
     from certificates.check import check_file
@@ -138,12 +174,4 @@ def pytest_sessionfinish(session, exitstatus):
         checked += 1
         if got != want:
             mismatches.append(f"{cert}: verify wrote {want!r}, check says {got!r}")
-    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
-    if reporter is not None:
-        reporter.ensure_newline()
-        reporter.write_line(f"re-checked {checked} certificate(s) written by cdmp verify "
-                            f"during the tests: {len(mismatches)} disagreement(s)")
-        for line in mismatches:
-            reporter.write_line("  " + line)
-    if mismatches:
-        session.exitstatus = 1
+    return checked, mismatches

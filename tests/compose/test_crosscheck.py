@@ -80,7 +80,7 @@ def test_switch_times_follow_the_plan(small):
     assert max(switch_times(later)) == pytest.approx(3.3)
 
 
-@pytest.mark.parametrize("which", ["A", "circle"])
+@pytest.mark.parametrize("which", [pytest.param("A", marks=pytest.mark.slow), "circle"])
 def test_single_primitive_agrees(small, which):
     r = monolithic_crosscheck(small[which].modulate())
     assert r.agrees, r.reason
@@ -95,6 +95,7 @@ def test_single_primitive_agrees(small, which):
         assert r.composed_metric_rate >= r.composed.rate * Fraction(98, 100)
 
 
+@pytest.mark.slow
 def test_rhythmic_plus_rhythmic_agrees(small):
     node = dmp.parallel([small["circle"].modulate(), small["heart"].modulate(scale=0.5)],
                         [0.7, 0.3])
@@ -105,7 +106,7 @@ def test_rhythmic_plus_rhythmic_agrees(small):
     assert any("t in" in c for c in r.covers)
 
 
-@pytest.mark.parametrize("which", ["A", "circle"])
+@pytest.mark.parametrize("which", [pytest.param("A", marks=pytest.mark.slow), "circle"])
 def test_an_inflated_composed_rate_is_caught(small, which):
     """Soundness of the check itself: a composition claiming more than the system has."""
     node = small[which].modulate()
@@ -154,6 +155,7 @@ def test_two_phase_combinations_agree(tiny, which):
         assert any(c.startswith("t in [0, 1.3]") for c in r.covers)
 
 
+@pytest.mark.slow
 def test_cli_cross_check(tmp_path, capsys):
     from conftest import DEMOS, ROOT
 

@@ -2,6 +2,7 @@
 
 import casadi as ca
 import numpy as np
+import pytest
 import scipy.linalg as sla
 from verifier_helpers import make_system
 
@@ -121,6 +122,7 @@ def test_transverse_condition_bound_respected():
     assert not tight.certified or tight.cond <= 1.01
 
 
+@pytest.mark.slow
 def test_three_state_transverse_projected_form():
     """Hopf x (z' = -2 z + x1/10) on a small box around the cycle: certified with the
     n-D projected form; independent sampling (basis of (M f)^perp via SVD) never beats it."""
