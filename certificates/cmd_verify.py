@@ -22,6 +22,7 @@ from typing import Any
 from certificates.atomic import write_text_atomic
 from certificates.errors import InputError
 from certificates.general import GeneralProblem, general_problem_from_mapping
+from certificates.promise import promise_text
 from certificates.validate import load_mapping
 from contraction.exact import rate_text
 
@@ -362,6 +363,8 @@ def _print_human(s: dict) -> None:
         lines.append(f"sampled (evidence only, not a proof): rate {_fmt(s['sampled_rate'])}")
     if s["worst_point"] is not None and not s["ok"]:
         lines.append("worst sampled point: " + _point(s))
+    if s["status"] == "certified":
+        lines.append("promise: " + promise_text(s["property"], s["rate"], s["cond"]))
     if sys.stdout.isatty():
         from rich.console import Console
         from rich.markup import escape

@@ -16,6 +16,7 @@ from certificates.cmd_verify import (
     jsonable,
     write_verify_report,
 )
+from certificates.promise import promise_text
 from certificates.spec import load_dmp_spec, options_from_spec
 from dmp.certify import certify
 from dmp.compose import build
@@ -81,6 +82,9 @@ def verify_dmp_spec(path: Path, args) -> int:
         print(json.dumps(jsonable(summary), indent=2, allow_nan=False))
     else:
         print(_headline(summary))
+        if cert.certified:
+            print("  promise: " + promise_text(cert.property, float(cert.rate), cert.cond,
+                                               dmp=True))
         _print_tree(summary["tree"], "  ")
         if summary["reason"]:
             print(f"  reason: {summary['reason']}", file=sys.stdout)
