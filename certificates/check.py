@@ -31,11 +31,12 @@ from functools import lru_cache
 from pathlib import Path
 
 from certificates.binding import binding_hash, dmp_binding, general_binding, sealed
+from certificates.output import FORMAT, FORMAT_VERSION
 from contraction.errors import InputError
 from contraction.exact import eigen_bounds, is_positive_definite, rate_text, to_float
 from dmp.options import annuli
 
-FORMAT, VERSION = "cdmp-certificate", 2
+VERSION = FORMAT_VERSION
 VALID, INVALID, STALE, NOT_CERTIFIED = "valid", "invalid", "stale", "not certified"
 STATUSES = ("certified", "not certified", "refuted")  # what `cdmp verify` writes
 
@@ -45,6 +46,7 @@ class Verdict:
     status: str
     reasons: list[str] = field(default_factory=list)
     checks: list[str] = field(default_factory=list)
+    spec: str | None = None  # the spec file the certificate was checked against
 
     @property
     def ok(self) -> bool:
@@ -147,6 +149,7 @@ def check_file(cert_path, spec=None) -> Verdict:
             v.reasons.append(f"the certificate says {status!r}: {str(doc.get('reason'))[:300]}")
             return v
         path = _spec_path(doc, cert_path, spec)
+        v.spec = str(path)
         if doc["kind"] == "dmp":
             _check_dmp(doc, path, v)
         else:
@@ -190,9 +193,7 @@ def _check_dmp(doc, spec_path: Path, v: Verdict) -> None:
                          (f" (primitives {sorted(prims)})" if prims else ""))
         return
     dsys = build(spec.plan)
-    if dsys.system.hash() != doc.get("system_hash"):
-        raise _Invalid("system hash differs from the rebuilt system (edited, or built by "
-                       "another CasADi version: verify again)")
+    _note_system_hash(doc, dsys.system, v)
     st = structure_checks(dsys)
     if isinstance(st, str):
         raise _Invalid(f"structure: {st}")
@@ -297,8 +298,15 @@ class _DMPContext:
                 raise _Invalid(f"discrete phase {label}: region edited (must be s in [0, 1])")
             return ([[Fraction(1)]], rate, False, region)
         r_in, r_out = (stored.get("region") or {}).get("annulus", [None, None])
-        if [r_in, r_out] not in annuli(self.opts.annulus, p.gamma):
-            raise _Invalid(f"oscillator annulus {[r_in, r_out]} is not one the options allow")
+        from dmp.structure import hopf_radial_rate
+
+        # the annulus the options give: the first (widest) one that contracts radially;
+        # a narrower one would prove a larger rate on a smaller region than the spec's
+        chosen = next((a for a in annuli(self.opts.annulus, p.gamma)
+                       if hopf_radial_rate(p.gamma, *a)[0] > 0), None)
+        if [r_in, r_out] != chosen:
+            raise _Invalid(f"oscillator annulus {[r_in, r_out]} is not the one the options "
+                           f"give ({chosen})")
         region = {"annulus": [r_in, r_out], "states": [f"{label}.r"], "clock": f"{label}.theta"}
         if stored.get("region") != region:
             raise _Invalid(f"oscillator {label}: region edited")
@@ -306,8 +314,6 @@ class _DMPContext:
             raise _Invalid(f"oscillator {label}: the radius metric is not 1")
         # exact: the graph is the Hopf form (structure check), whose radius has Jacobian
         # gamma^2 - 3 r^2 in polar coordinates
-        from dmp.structure import hopf_radial_rate
-
         want, _ = hopf_radial_rate(p.gamma, r_in, r_out)
         if not 0 < rate <= want:
             raise _Invalid(f"oscillator {label}: rate {float(rate):.6g} is not proven by the "
@@ -378,6 +384,34 @@ def _cond_at_least(stored, blocks, what) -> None:
         raise _Invalid(f"{what}: stored cond(M) {cond} is below the recomputed bound {bound:.6g}")
 
 
+def _sos_cond(doc, sos: dict, region, bound) -> None:
+    """The cond(M) an SOS certificate proves, recomputed: eps I <= M_u <= kappa I holds
+    for the metric in the unit box's coordinates u = S^-1 (x - c) (derived here from
+    the region, never read from the file), so cond(M) <= kappa/eps (max s / min s)^2.
+    The stored cond must be at least that, and the spec's cond_bound must hold."""
+    from contraction._sos_coords import box_coordinates
+
+    kappa, eps = sos.get("kappa"), sos.get("eps_metric")
+    if kappa is None:
+        if bound is not None:
+            raise _Invalid("the SOS certificate bounds no cond(M), but the spec asks for "
+                           f"cond_bound {bound:g}")
+        if doc.get("cond") is not None:
+            raise _Invalid("a stored cond(M) that the SOS certificate does not prove")
+        return
+    ce = _frac(kappa) / _frac(eps)
+    coords = box_coordinates(region)
+    if coords is not None:
+        ce *= (max(coords[1]) / min(coords[1])) ** 2
+    cond = doc.get("cond")
+    if isinstance(cond, bool) or not isinstance(cond, int | float) or cond < to_float(ce):
+        raise _Invalid(f"stored cond(M) {cond} is below what the SOS certificate proves "
+                       f"({to_float(ce):.6g})")
+    if bound is not None and not ce <= Fraction(bound):
+        raise _Invalid(f"the SOS metric's cond(M) <= {to_float(ce):.6g} is not within the "
+                       f"spec's cond_bound {bound:g}")
+
+
 def _cond_within(m, bound, what) -> None:
     """A searched metric must meet the spec's cond_bound, rigorously (as the search does)."""
     if bound is None:
@@ -387,6 +421,17 @@ def _cond_within(m, bound, what) -> None:
     c = condition_bound(m)
     if c is None or not c <= bound:
         raise _Invalid(f"{what}: cond(M) <= {c} is not within the spec's cond_bound {bound:g}")
+
+
+def _note_system_hash(doc, system, v: Verdict) -> None:
+    """The certificate is about its binding (spec, primitives, options), and everything
+    is re-proven on the system rebuilt from it; the stored hash of CasADi's
+    serialisation is only compared, because another CasADi release serialises the same
+    system differently (and must not make a true certificate stale)."""
+    if doc.get("system_hash") != system.hash():
+        v.checks.append("the stored system_hash is not this CasADi's serialisation of the "
+                        "rebuilt system (another release, or an edit): every number was "
+                        "re-proven on the rebuilt system")
 
 
 def _sha256(path) -> str:
@@ -432,8 +477,7 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
     sysm, region = problem.system, problem.region
     if doc.get("region") != region.to_dict():
         raise _Invalid("stored region differs from the spec's region")
-    if doc.get("system_hash") != sysm.hash():
-        raise _Invalid("system hash differs from the rebuilt system")
+    _note_system_hash(doc, sysm, v)
     if rate <= 0:
         raise _Invalid("stored rate is not positive")
     from contraction.wellposed import field_problem
@@ -445,8 +489,11 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
     if prop != problem.property:
         raise _Invalid("stored property differs from the spec's")
     sos = (doc.get("extra") or {}).get("sos")
-    if prop == "transverse_contraction" and not sysm.is_autonomous:
-        raise _Invalid("transverse contraction is certified for autonomous systems only")
+    from contraction.wellposed import property_problem
+
+    why = property_problem(sysm, prop)
+    if why is not None:
+        raise _Invalid(why)
     if problem.metric is not None:
         M = problem.metric_written  # a claim about the spec's own metric: re-prove that one
         if metric != sysm.expression_strings(M):
@@ -466,12 +513,7 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
                                                    property=prop)
         if not ok:
             raise _Invalid(f"SOS certificate does not re-check exactly: {reason}")
-        if problem.cond_bound is not None:  # the spec asked for it: kappa I >= M >= eps I
-            kappa, eps = sos.get("kappa"), sos.get("eps_metric")
-            if kappa is None or eps is None or \
-                    not _frac(kappa) / _frac(eps) <= Fraction(problem.cond_bound):
-                raise _Invalid(f"the SOS metric's cond(M) bound is not within the spec's "
-                               f"cond_bound {problem.cond_bound:g}")
+        _sos_cond(doc, sos, region, problem.cond_bound)
         v.checks += list(checks)
         return
     elif isinstance(metric, list) and metric and isinstance(metric[0], list) and \

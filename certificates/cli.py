@@ -35,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    own_process = argv is None  # the `cdmp` script itself, not a call from Python
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         parser = build_parser()
@@ -42,6 +43,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.print_help()
             return 0
         args = parser.parse_args(argv)
+        args.own_process = own_process
         return int(args._run(args))
     except InputError as err:
         print(f"cdmp: error: {err}", file=sys.stderr)

@@ -21,10 +21,10 @@ def add_arguments(p):
 def run(args) -> int:
     v = check_file(args.certificate, args.spec)
     if args.json:
-        print(json.dumps({"certificate": args.certificate, "status": v.status,
+        print(json.dumps({"certificate": args.certificate, "spec": v.spec, "status": v.status,
                           "reasons": v.reasons, "checks": v.checks}, indent=2))
     else:
-        print(f"{args.certificate}: {v.status}")
+        print(f"{args.certificate}: {v.status}" + (f" (against {v.spec})" if v.spec else ""))
         for r in v.reasons:
             print(f"  reason: {r}")
     return 0 if v.ok else 1

@@ -7,11 +7,9 @@ or claim refuted, 2 bad input (one line on stderr, nothing written).
 from __future__ import annotations
 
 import argparse
-import hashlib
 import importlib
 import inspect
 import json
-import math
 import os
 import sys
 import types
@@ -22,6 +20,14 @@ from typing import Any
 from certificates.atomic import write_text_atomic
 from certificates.errors import InputError
 from certificates.general import GeneralProblem, general_problem_from_mapping
+from certificates.output import (
+    FORMAT,
+    FORMAT_VERSION,
+    file_sha256,
+    jsonable,
+    progress_bar,
+    want_progress,
+)
 from certificates.promise import promise_text
 from certificates.validate import load_mapping
 from contraction.exact import rate_text
@@ -29,7 +35,6 @@ from contraction.exact import rate_text
 NAME = "verify"
 HELP = ("prove contraction (or transverse contraction) of a spec over its region; "
         "exit 0 certified, 1 not certified or claim refuted, 2 bad input")
-FORMAT, FORMAT_VERSION = "cdmp-certificate", 2
 OPTIONAL_KWARGS = ("cond_bound", "budget", "degree")
 
 
@@ -64,17 +69,20 @@ def run(args: argparse.Namespace) -> int:
     message = (f"cdmp: {args.spec}: not certified: timed out after {timeout:g} s "
                "(--timeout); nothing was written")
     # a solver inside one long native call sees its own time limit only between
-    # iterations; past a grace period the process stops (outputs are written
-    # atomically at the very end, so nothing is left half-written)
+    # iterations; past a grace period the `cdmp` process stops (outputs are written
+    # atomically at the very end, so nothing is left half-written). Only its own
+    # process: a Python caller of main() is never killed.
     import threading
 
     def _stop():
         print(message, file=sys.stderr, flush=True)
         os._exit(1)
 
-    watchdog = threading.Timer(timeout + max(2.0, 0.1 * timeout), _stop)
-    watchdog.daemon = True
-    watchdog.start()
+    watchdog = None
+    if getattr(args, "own_process", False):
+        watchdog = threading.Timer(timeout + max(2.0, 0.1 * timeout), _stop)
+        watchdog.daemon = True
+        watchdog.start()
     try:
         with within(timeout):
             return _run(args)
@@ -82,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
         print(message, file=sys.stderr)
         return 1
     finally:
-        watchdog.cancel()
+        if watchdog is not None:
+            watchdog.cancel()
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -95,7 +104,7 @@ def _run(args: argparse.Namespace) -> int:
         if getattr(args, "cross_check", False):
             raise InputError(path, "", "--cross-check applies to DMP composition specs, not "
                              "to general-system specs")
-        digest = _file_sha256(path)  # of the spec as loaded, before the (long) proof
+        digest = file_sha256(path)  # of the spec as loaded, before the (long) proof
         problem = general_problem_from_mapping(data, str(path))
         _check_sos_size(problem)
         return verify_general(problem, args, spec_sha256=digest)
@@ -196,7 +205,7 @@ def verify_general(problem: GeneralProblem, args, spec_sha256: str | None = None
         kwargs[key] = value
     for w in warnings:
         print(f"cdmp: warning: {w}", file=sys.stderr)
-    with _progress_bar(enabled=_want_progress()) as progress:
+    with progress_bar(enabled=want_progress()) as progress:
         cert = verify(problem.system, problem.region, problem.property, progress=progress,
                       **kwargs)
 
@@ -216,24 +225,14 @@ def verify_general(problem: GeneralProblem, args, spec_sha256: str | None = None
         write_text_atomic(args.output, json.dumps(seal(jsonable(doc)), indent=2, allow_nan=False)
                           + "\n")
     if args.report:
+        from certificates.report import write_verify_report
+
         write_verify_report(jsonable(doc), args)
     if args.json:
         print(json.dumps(jsonable(summary), indent=2, allow_nan=False))
     else:
         _print_human(summary)
     return 0 if summary["ok"] else 1
-
-
-def write_verify_report(doc: dict, args) -> None:
-    """DIR/report.html and DIR/report.md (+ DIR/report_files/*.png) by `certificates.report`.
-
-    The line naming the files goes to stderr with --json (stdout is the JSON).
-    """
-    from certificates.report import report_files
-
-    rep = Path(args.report)
-    announce = (lambda line: print(line, file=sys.stderr)) if args.json else print
-    report_files(doc, rep / "report.html", rep / "report.md", announce=announce)
 
 
 def _accepted_kwargs(fn) -> set[str] | None:
@@ -288,30 +287,6 @@ def summarize(cert, problem: GeneralProblem) -> dict:
 def _exact(v) -> str:
     q = Fraction(v)
     return f"{q.numerator}/{q.denominator}"
-
-
-def jsonable(v):
-    """Plain JSON values: Fractions as floats, non-finite floats as null, tuples as lists."""
-    if isinstance(v, dict):
-        return {str(k): jsonable(w) for k, w in v.items()}
-    if isinstance(v, list | tuple):
-        return [jsonable(w) for w in v]
-    if isinstance(v, bool) or v is None or isinstance(v, str | int):
-        return v
-    if isinstance(v, Fraction | float):
-        f = float(v)
-        return f if math.isfinite(f) else None
-    try:  # numpy scalars and the like
-        return jsonable(v.item())
-    except AttributeError:
-        return str(v)
-
-
-def _file_sha256(path: str | Path) -> str:
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError as err:
-        raise InputError(path, "", f"cannot read file ({err.__class__.__name__})") from None
 
 
 def _fmt(v) -> str:
@@ -378,58 +353,3 @@ def _print_human(s: dict) -> None:
         print(_headline(s))
         for line in lines:
             print("  " + line)
-
-
-def _want_progress() -> bool:
-    return sys.stderr.isatty() and os.environ.get("CI", "").lower() != "true"
-
-
-class _progress_bar:
-    """Context manager yielding a progress callback (None when no bar is wanted).
-
-    The callback accepts ``progress(fraction)``, ``progress(done, total)`` and an
-    optional message (positional str or ``message=``). A failing display never
-    interrupts a proof, so errors inside it are swallowed.
-    """
-
-    def __init__(self, enabled: bool):
-        self.enabled = enabled
-        self.bar = None
-
-    def __enter__(self):
-        if not self.enabled:
-            return None
-        from rich.progress import Progress
-
-        self.bar = Progress(transient=True, console=_stderr_console())
-        self.bar.start()
-        self.task = self.bar.add_task("verifying", total=1.0)
-        return self.update
-
-    def update(self, *args, **kwargs) -> None:
-        try:
-            nums = [float(a) for a in args if isinstance(a, int | float)
-                    and not isinstance(a, bool)]
-            texts = [a for a in args if isinstance(a, str)]
-            msg = kwargs.get("message") or (texts[0] if texts else None)
-            done = nums[0] / nums[1] if len(nums) >= 2 and nums[1] else (
-                nums[0] if nums else None)
-            fields = {}
-            if done is not None:
-                fields["completed"] = min(max(done, 0.0), 1.0)
-            if msg:
-                fields["description"] = str(msg)[:60]
-            self.bar.update(self.task, **fields)
-        except Exception:  # noqa: BLE001 (display only; see class docstring)
-            pass
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.stop()
-        return False
-
-
-def _stderr_console():
-    from rich.console import Console
-
-    return Console(stderr=True)

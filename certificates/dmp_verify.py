@@ -9,12 +9,13 @@ from pathlib import Path
 
 from certificates.atomic import write_text_atomic
 from certificates.binding import binding_hash, dmp_binding, seal
-from certificates.cmd_verify import (
+from certificates.output import (
     FORMAT,
     FORMAT_VERSION,
-    _file_sha256,
+    file_sha256,
     jsonable,
-    write_verify_report,
+    progress_bar,
+    want_progress,
 )
 from certificates.promise import promise_text
 from certificates.spec import load_dmp_spec, options_from_spec
@@ -54,9 +55,7 @@ def summarize(cert, spec, system) -> dict:
 def verify_dmp_spec(path: Path, args) -> int:
     spec = load_dmp_spec(path)  # a violated precondition is bad input: exit 2, as rollout
     opts = options_from_spec(path)
-    from certificates.cmd_verify import _progress_bar, _want_progress
-
-    with _progress_bar(enabled=_want_progress()) as progress:
+    with progress_bar(enabled=want_progress()) as progress:
         cert = certify(spec.plan, opts, progress=progress)
     system = build(spec.plan) if cert.certified else None
     if system is None:
@@ -71,12 +70,14 @@ def verify_dmp_spec(path: Path, args) -> int:
     doc = cert.to_json()
     binding = dmp_binding(spec, opts)
     doc.update({"format": FORMAT, "version": FORMAT_VERSION, "kind": "dmp",
-                "spec": spec.source, "spec_sha256": _file_sha256(path),
+                "spec": spec.source, "spec_sha256": file_sha256(path),
                 "system_hash": summary.get("system_hash"), "binding": binding,
                 "binding_hash": binding_hash(binding)})
     if args.output:
         write_text_atomic(args.output, json.dumps(seal(jsonable(_strip(doc))), indent=1) + "\n")
     if args.report:
+        from certificates.report import write_verify_report
+
         write_verify_report(jsonable(_strip(doc)), args)
     if args.json:
         print(json.dumps(jsonable(summary), indent=2, allow_nan=False))

@@ -538,12 +538,24 @@ def report_files(doc: dict, html_path, md_path, cert_path=None, *, announce=prin
     `announce` gets one line naming the files written (None: say nothing); `verdict`
     as in `build_report`.
     """
-    from certificates.cmd_verify import _progress_bar, _want_progress
+    from certificates.output import progress_bar, want_progress
 
-    with _progress_bar(enabled=_want_progress()) as progress:
+    with progress_bar(enabled=want_progress()) as progress:
         rep = build_report(doc, cert_path, progress, verdict)
     paths = write_report(rep, html_path, md_path)
     if announce is not None:
         extra = f" (+ {len(paths) - 2} PNG in {paths[2].parent})" if len(paths) > 2 else ""
         announce(f"report: {paths[0]}, {paths[1]}{extra}")
     return paths
+
+
+def write_verify_report(doc: dict, args) -> None:
+    """DIR/report.html and DIR/report.md (+ DIR/report_files/*.png) by `certificates.report`.
+
+    The line naming the files goes to stderr with --json (stdout is the JSON).
+    """
+    import sys
+
+    rep = Path(args.report)
+    announce = (lambda line: print(line, file=sys.stderr)) if args.json else print
+    report_files(doc, rep / "report.html", rep / "report.md", announce=announce)

@@ -31,7 +31,7 @@ from contraction.as_written import lift
 from contraction.exact import to_dyadic
 from contraction.imatrix import ball_ldl_positive, negative_definite
 from contraction.interval_graph import MeanValueFunction, box_args
-from contraction.intervals import iadd, idiv, imul, ineg, point
+from contraction.intervals import exact_interval, iadd, idiv, imul, ineg, point
 from contraction.system import System
 
 
@@ -98,6 +98,8 @@ class _Base:
             self.metric_sx = self.lifted.exprs[0]
         else:
             self.const = [[Fraction(v) for v in row] for row in metric]
+            self._const_args = [exact_interval(self.const[i][j], self.const[i][j])
+                                for j in range(self.n) for i in range(self.n)]
             self.param = ca.SX.sym("M", self.n, self.n)
             self.lifted = lift(system)
             self.metric_sx = self.param
@@ -138,8 +140,9 @@ class _Base:
         """lo, hi of shape (n,) or (n+1,) with time last."""
         args = box_args(lo, hi)
         if self.param is not None:
-            # column-major, as CasADi flattens the symbol
-            args += [point(float(self.const[i][j])) for j in range(self.n) for i in range(self.n)]
+            # column-major, as CasADi flattens the symbol; an enclosure of the exact entry
+            # (a point for the dyadic entries of a searched metric)
+            args += self._const_args
         return args + self._p_intervals
 
     def _point_args(self, p):

@@ -10,6 +10,7 @@ from contraction.given_metric import check_metric, exact_claim
 from contraction.prove import prove_contraction, prove_transverse
 from contraction.region import Box
 from contraction.system import System
+from contraction.wellposed import property_problem
 
 
 def _is_polynomial(system: System) -> bool:
@@ -73,6 +74,11 @@ def verify(system: System, region: Box, property: str = "contraction", *,
         raise ValueError(f"unknown property {property!r}; expected one of {PROPERTIES}")
     if region.n != system.n:
         raise ValueError(f"region has dimension {region.n}, system has {system.n} states")
+    why = property_problem(system, property)
+    if why is not None:
+        return Certificate(property=property, status=NOT_CERTIFIED, region=region.to_dict(),
+                           reason=why, claim_rate=None if rate is None else exact_claim(rate),
+                           claim_holds=None if rate is None else False)
     if metric is not None or method == "given":
         if metric is None:
             raise ValueError("method 'given' needs a metric")

@@ -113,6 +113,19 @@ def field_problem(system: System, region: Box, t_range=None, budget: int = 256) 
     return None
 
 
+def property_problem(system: System, prop: str) -> str | None:
+    """Why `prop` is not one the proofs define for `system`, or None: transverse
+    contraction needs an autonomous system with at least two states (with one, the
+    only direction is along the flow, and nothing is transverse to it)."""
+    if prop != "transverse_contraction":
+        return None
+    if system.n < 2:
+        return "transverse contraction needs at least two states"
+    if not system.is_autonomous:
+        return "transverse contraction is defined here for autonomous systems only"
+    return None
+
+
 def metric_problem(system: System, region: Box, metric: ca.SX, prop: str,
                    t_range=None) -> str | None:
     """Why a state-dependent metric is not one the proofs apply to, or None.
@@ -128,6 +141,9 @@ def metric_problem(system: System, region: Box, metric: ca.SX, prop: str,
     metric = ca.SX(metric)
     if metric.shape != (n, n):
         return f"metric has shape {metric.shape}, expected ({n}, {n})"
+    why = property_problem(system, prop)
+    if why is not None:
+        return why
     if not system.is_autonomous and t_range is None:
         return "the vector field depends on t: give t_range"
     if prop == "transverse_contraction" and not (
@@ -170,4 +186,4 @@ def _domain_problem(kind, expr, what, inputs, p_args, lo, hi, budget) -> str | N
             f"{_DOMAIN_TEXT[kind]} (near {where})")
 
 
-__all__ = ["field_problem", "metric_problem", "state_jump"]
+__all__ = ["field_problem", "metric_problem", "property_problem", "state_jump"]

@@ -15,7 +15,7 @@ import numpy as np
 
 from contraction.errors import InputError
 from dmp import basis
-from dmp.primitive import KINDS, Primitive
+from dmp.primitive import KINDS, MAX_MAGNITUDE, Primitive
 
 # A rhythmic demo counts as closed when its last point repeats its first to this
 # fraction of its extent.
@@ -25,8 +25,10 @@ CLOSED_TOL = 1e-6
 def _check_gains(source, alpha_z, beta_z, alpha_s, n_basis, gamma):
     for name, v in (("alpha_z", alpha_z), ("beta_z", beta_z), ("alpha_s", alpha_s),
                     ("gamma", gamma)):
-        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v <= 0:
-            raise InputError(source, name, f"expected a finite number > 0, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or \
+                not 0 < v <= MAX_MAGNITUDE:
+            raise InputError(source, name, f"expected a number in (0, {MAX_MAGNITUDE:g}], "
+                             f"got {v!r}")
     if isinstance(n_basis, bool) or not isinstance(n_basis, int | np.integer) or n_basis < 2:
         raise InputError(source, "n_basis", f"expected an integer >= 2, got {n_basis!r}")
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from contraction.errors import InputError
 from dmp import basis
 from dmp.canonical import discrete_phase_rate, hopf_rate
 
@@ -176,6 +177,58 @@ class Primitive:
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "primitive") -> Primitive:
-        from dmp.io import primitive_from_dict
-
         return primitive_from_dict(d, source)
+
+
+#: A primitive file's numbers beyond this are typos (as in specs): a goal of 1e308 puts
+#: infinity into the vector field, where no contraction proof looks.
+MAX_MAGNITUDE = 1e12
+
+
+def primitive_from_dict(d, source: str) -> Primitive:
+    """Validate a primitive dict (as written by `Primitive.to_dict`)."""
+    if not isinstance(d, dict) or d.get("format") != FORMAT:
+        raise InputError(source, "format", f"expected {FORMAT!r}")
+    if d.get("version") != FORMAT_VERSION:
+        raise InputError(source, "version", f"expected {FORMAT_VERSION}, got {d.get('version')!r}")
+    if d.get("kind") not in KINDS:
+        raise InputError(source, "kind", f"expected one of {list(KINDS)}, got {d.get('kind')!r}")
+    params = d.get("params")
+    if not isinstance(params, dict):
+        raise InputError(source, "params", "expected a mapping")
+
+    def arr(key, ndim):
+        try:
+            a = np.asarray(d[key], dtype=float)
+        except (KeyError, TypeError, ValueError):
+            raise InputError(source, key, "expected a numeric array") from None
+        if a.ndim != ndim or not np.all(np.isfinite(a)):
+            raise InputError(source, key, f"expected a finite {ndim}-D array")
+        if a.size and np.abs(a).max() > MAX_MAGNITUDE:
+            raise InputError(source, key, f"expected numbers of magnitude <= "
+                             f"{MAX_MAGNITUDE:g}, got {np.abs(a).max():g}")
+        return a
+
+    def pos(key, container=params, field=None):
+        v = container.get(key)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or \
+                not 0 < v <= MAX_MAGNITUDE:
+            raise InputError(source, field or f"params.{key}", f"expected a number in (0, "
+                             f"{MAX_MAGNITUDE:g}], got {v!r}")
+        return float(v)
+
+    w = arr("weights", 2)
+    if w.shape[0] < 2 or w.shape[1] < 1:
+        raise InputError(source, "weights", f"expected n_basis >= 2 rows of at least one "
+                         f"dimension, got shape {w.shape}")
+    n = w.shape[1]
+    vecs = {k: arr(k, 1) for k in ("y0", "yd0", "goal")}
+    for k, v in vecs.items():
+        if v.shape != (n,):
+            raise InputError(source, k, f"expected {n} numbers, got {v.shape[0]}")
+    if params.get("n_basis") != w.shape[0]:
+        raise InputError(source, "params.n_basis", f"expected {w.shape[0]} (rows of weights)")
+    return Primitive(d["kind"], w, pos("tau", d, "tau"), vecs["y0"], vecs["yd0"], vecs["goal"],
+                     alpha_z=pos("alpha_z"), beta_z=pos("beta_z"), alpha_s=pos("alpha_s"),
+                     gamma=pos("gamma"), demo_hash=str(d.get("demo_hash", "")),
+                     name=str(d.get("name", "")))

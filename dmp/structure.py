@@ -54,6 +54,10 @@ def structure_checks(dsys) -> Structure | str:
     """
     sysm = dsys.system
     n = dsys.n_dims
+    fn = ca.Function("f", [sysm.x, sysm.t], [sysm.f])
+    if any(fn.instruction_id(k) == ca.OP_CONST
+           and not np.isfinite(fn.instruction_constant(k)) for k in range(fn.n_instructions())):
+        return "the vector field holds a non-finite constant (an input beyond the float range)"
     J = sysm.jacobian()
     yz = slice(0, 2 * n)
     Jyz = J[yz, yz]

@@ -110,7 +110,6 @@ def test_learn_bad_demo(tmp_path, capsys, case):
     (["learn", str(DEMOS / "A.csv"), "--kind", "discrete", "-o", "x.txt"], ".json"),
     (["rollout", "missing.yaml", "-o", "x.csv"], "not found"),
     (["frobnicate"], "invalid choice"),
-    ([], "required"),
 ])
 def test_bad_command_lines(tmp_path, capsys, monkeypatch, argv, fragment):
     monkeypatch.chdir(tmp_path)

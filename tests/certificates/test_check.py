@@ -107,7 +107,6 @@ DMP_TAMPERS = {
         d["binding"]["plan"]["weights"].__setitem__(0, 0.1),
         d.update(binding_hash=binding_hash(d["binding"]))),
     "binding hash": lambda d: d.update(binding_hash="0" * 64),
-    "system hash": lambda d: d.update(system_hash="0" * 64),
     "status": lambda d: d.update(status="not certified"),
     "property": lambda d: d.update(property="contraction"),
     "cond": lambda d: d.update(cond=1.0),
@@ -137,7 +136,6 @@ GENERAL_TAMPERS = {
     "metric": _break_metric,
     "region": lambda d: d["region"]["box"][0].__setitem__(1, 5.0),
     "binding hash": lambda d: d.update(binding_hash="f" * 64),
-    "system hash": lambda d: d.update(system_hash="f" * 64),
     "cond": lambda d: d.update(cond=1.0),
 }
 
@@ -244,3 +242,14 @@ def test_sos_certificate_is_rechecked_exactly(tmp_path):
     bad = tampered(tmp_path, lambda d: d.update(rate=bump(d["rate"], Fraction(101, 100))))
     v = check_file(bad)
     assert v.status == "invalid" and "SOS" in v.reasons[0]
+
+
+def test_a_system_hash_from_another_casadi_release_keeps_a_certificate_valid(dmp_cert,
+                                                                            general_cert):
+    """The hash of CasADi's serialisation changes with the release; the certificate is
+    bound to the spec, the primitives and the options, and re-proven on the rebuilt
+    system, so a different stored hash is noted, never believed nor fatal."""
+    for d in (dmp_cert, general_cert):
+        v = check_file(tampered(d, lambda doc: doc.update(system_hash="0" * 64)))
+        assert v.status == "valid", v.reasons
+        assert any("system_hash" in c for c in v.checks)

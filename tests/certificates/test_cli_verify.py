@@ -19,7 +19,7 @@ import pytest
 import yaml
 
 import contraction
-from certificates import cmd_verify
+from certificates import cmd_verify, output
 from certificates.general import load_general_spec
 from contraction import Certificate
 
@@ -225,15 +225,15 @@ def test_markdown_report(main, capsys, fake, tmp_path):
 def test_progress_bar_only_on_a_tty_and_not_in_ci(monkeypatch):
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
     monkeypatch.setenv("CI", "true")
-    assert not cmd_verify._want_progress()
+    assert not output.want_progress()
     monkeypatch.delenv("CI")
-    assert cmd_verify._want_progress()
-    with cmd_verify._progress_bar(enabled=True) as progress:
+    assert output.want_progress()
+    with output.progress_bar(enabled=True) as progress:
         progress(0.5)
         progress(3, 4, "cells")
         progress("phase", message="x")
         progress(object())  # nonsense never breaks a proof
-    with cmd_verify._progress_bar(enabled=False) as progress:
+    with output.progress_bar(enabled=False) as progress:
         assert progress is None
 
 

@@ -519,3 +519,113 @@ def test_a_time_varying_spec_without_time_range_is_never_valid(tmp_path, f):
                  rate=_exact(1), metric=[[_exact(1)]], cond=1.01, method="constant-lmi")
     v = check_file(cert)
     assert v.status == "invalid" and "t_range" in v.reasons[0]
+
+
+# --- found by a second adversarial review -----------------------------------------------------
+def test_an_sos_cond_is_that_of_the_metric_not_of_the_unit_box(tmp_path):
+    """eps I <= M_u <= kappa I bounds the metric in unit-box coordinates; on this thin box
+    cond(M) is 1e12 and no metric of cond <= 10 proves any positive rate."""
+    p = spec(tmp_path, "system: {states: [x, y], dynamics: {x: \"-x + 1000*y\", y: \"-y\"}}\n"
+                       "region: {box: {x: [-1000, 1000], y: [-0.001, 0.001]}}\nrate: 0.5\n"
+                       "options: {method: sos, cond_bound: 10}\n")
+    code, doc = verify(p)
+    assert code == 1 and "exceeds the bound" in doc["reason"]
+    cert = p.with_suffix(".cert.json")
+    forge(cert, status="certified", reason=None, claim_holds=True)
+    v = check_file(cert)
+    assert v.status == "invalid" and "cond_bound" in v.reasons[0]
+    forge(cert, cond=1.0)
+    assert check_file(cert).status == "invalid"
+
+
+def _learned(tmp_path, kind="discrete", demo="A.csv", **edits) -> Path:
+    out = tmp_path / "p.json"
+    assert main(["learn", str(ROOT / "examples/demos" / demo), "--kind", kind, "-o",
+                 str(out)]) == 0
+    doc = json.loads(out.read_text())
+    for k, v in edits.items():
+        (doc["params"] if k in doc["params"] else doc)[k] = v
+    out.write_text(json.dumps(doc))
+    return out
+
+
+@pytest.mark.parametrize("kind, demo, edits, field", [
+    ("discrete", "A.csv", {"goal": [1e308, -1e308]}, "goal"),   # infinity in the field
+    ("discrete", "A.csv", {"y0": [1e13, 0.0]}, "y0"),
+    ("rhythmic", "circle.csv", {"gamma": 1e200}, "params.gamma"),  # gamma**2 overflows
+    ("discrete", "A.csv", {"weights": [[]] * 50}, "weights"),    # no dimension
+])
+def test_a_primitive_file_beyond_range_is_bad_input(tmp_path, capsys, kind, demo, edits,
+                                                     field):
+    prim = _learned(tmp_path, kind, demo, **edits)
+    capsys.readouterr()
+    for cmd in (["verify", str(prim)], ["rollout", str(prim), "-o", str(tmp_path / "t.csv")]):
+        assert main(cmd) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and f"{prim}: {field}:" in err, err
+
+
+def test_a_python_primitive_with_an_infinite_input_is_not_certified(prims):
+    import numpy as np
+
+    from dmp.certify import certify
+    from dmp.primitive import Primitive
+
+    p = prims["A"]
+    huge = Primitive(p.kind, p.weights, p.tau, p.y0, p.yd0, np.array([1e308, -1e308]),
+                     alpha_z=p.alpha_z, beta_z=p.beta_z, alpha_s=p.alpha_s, gamma=p.gamma)
+    cert = certify(huge.modulate())
+    assert not cert.certified and "non-finite" in cert.reason
+
+
+def test_one_dimensional_transverse_contraction_is_refused_cleanly(tmp_path, capsys):
+    p = spec(tmp_path, ONE_D.format(f="1 + x**2") + "property: transverse_contraction\n")
+    for tail in ("", "metric: [[1]]\n"):
+        p.write_text(ONE_D.format(f="1 + x**2") + "property: transverse_contraction\n" + tail)
+        code, doc = verify(p)
+        assert code == 1 and "two states" in doc["reason"]
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_the_oscillator_annulus_is_the_one_the_options_give(tmp_path):
+    """A narrower annulus proves a larger rate on a smaller region than the spec's."""
+    import shutil
+
+    shutil.copy(ROOT / "examples/demos/circle.csv", tmp_path / "circle.csv")
+    p = spec(tmp_path, "primitives:\n  c: {kind: rhythmic, demo: circle.csv}\n"
+                       "plan: {primitive: c}\n")
+    assert verify(p)[0] == 0
+    cert = p.with_suffix(".cert.json")
+    doc = json.loads(cert.read_text())
+    osc = doc["children"][1]
+    osc["region"]["annulus"] = [0.99375, 1.015625]
+    osc["rate"] = _exact(3 * Fraction(0.99375) ** 2 - 1)
+    forge(cert, children=doc["children"])
+    v = check_file(cert)
+    assert v.status == "invalid" and "annulus" in v.reasons[0]
+
+
+def test_a_poisoned_proof_cache_never_reaches_check(tmp_path, monkeypatch):
+    """The search trusts its cache (docs/certificates.md); the checker never reads it."""
+    import shutil
+
+    from dmp import cache, certify
+
+    monkeypatch.setenv("CDMP_CACHE_DIR", str(tmp_path / "cache"))
+    certify._coupling.cache_clear()
+    shutil.copy(ROOT / "examples/demos/A.csv", tmp_path / "A.csv")
+    p = spec(tmp_path, "dmp: {n_basis: 10}\nprimitives:\n  A: {kind: discrete, demo: A.csv}\n"
+                       "plan: {primitive: A}\n")
+    assert verify(p)[0] == 0
+    entries = list((tmp_path / "cache" / "proofs").glob("coupling-*.json"))
+    assert len(entries) == 1
+    entry = json.loads(entries[0].read_text())
+    entries[0].write_text(json.dumps({**entry, "value": "0"}))
+    certify._coupling.cache_clear()
+    code, doc = verify(p)
+    certify._coupling.cache_clear()
+    assert code == 0 and Fraction(doc["rate"]["exact"]) == 1  # the search believed it
+    v = check_file(p.with_suffix(".cert.json"))
+    assert v.status == "invalid"
+    p.with_suffix(".cert.json").unlink()  # the session's re-check would flag it, rightly
+    assert cache.code_version("dmp.coupling") != cache.code_version("dmp.basis")
