@@ -52,6 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timeout", type=float, metavar="SECONDS", default=None,
                         help="give up after SECONDS of wall-clock time: not certified "
                              "(exit 1), nothing written")
+    parser.add_argument("--cross-check-budget", type=int, metavar="CELLS", default=None,
+                        help="cell evaluations of the cross-check's interval proofs (default: "
+                             "verify.cross_check_budget of the spec, else by basis size)")
     parser.add_argument("--cross-check", action="store_true",
                         help="DMP specs with at most 3 primitives: also prove the whole "
                              "composed system with the general verifier and compare "

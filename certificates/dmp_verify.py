@@ -18,7 +18,7 @@ from certificates.output import (
     want_progress,
 )
 from certificates.promise import promise_text
-from certificates.spec import load_dmp_spec, options_from_spec
+from certificates.spec import cross_check_budget, load_dmp_spec, options_from_spec
 from dmp.certify import certify
 from dmp.compose import build
 
@@ -66,7 +66,8 @@ def verify_dmp_spec(path: Path, args) -> int:
     else:
         summary = summarize(cert, spec, system)
     if getattr(args, "cross_check", False) and cert.certified:
-        summary["cross_check"] = _cross_check(spec.plan, opts, cert)
+        budget = getattr(args, "cross_check_budget", None) or cross_check_budget(path)
+        summary["cross_check"] = _cross_check(spec.plan, opts, cert, budget, args)
     doc = cert.to_json()
     binding = dmp_binding(spec, opts)
     doc.update({"format": FORMAT, "version": FORMAT_VERSION, "kind": "dmp",
@@ -94,13 +95,21 @@ def verify_dmp_spec(path: Path, args) -> int:
     return 0 if summary["ok"] else 1
 
 
-def _cross_check(plan, opts, cert) -> dict:
-    """The monolithic cross-check (`dmp.crosscheck`) as a summary entry."""
-    from dmp.crosscheck import monolithic_crosscheck
+def _cross_check(plan, opts, cert, budget, args) -> dict:
+    """The monolithic cross-check (`dmp.crosscheck`) as a summary entry, announced first
+    (it takes seconds to minutes) with its budget, and with a progress bar on a terminal."""
+    from dmp.crosscheck import beyond, default_budget, monolithic_crosscheck
 
-    r = monolithic_crosscheck(plan, opts, composed=cert)
+    budget = budget or default_budget(plan)
+    if beyond(plan) is None:  # else said once, in the result
+        print(f"cross-check: proving the whole system with the general verifier, budget "
+              f"{budget} cell evaluations (one letter at N = 50 takes minutes)",
+              file=sys.stderr if args.json else sys.stdout, flush=True)
+    with progress_bar(enabled=want_progress()) as progress:
+        r = monolithic_crosscheck(plan, opts, composed=cert, budget=budget, progress=progress)
     mono = r.monolithic
-    return {"agrees": r.agrees, "tight": r.tight, "reason": r.reason,
+    return {"ran": mono is not None, "agrees": r.agrees, "tight": r.tight,
+            "reason": r.reason, "budget": budget,
             "composed_rate": float(cert.rate),
             "composed_metric_rate": (None if r.composed_metric_rate is None
                                      else float(r.composed_metric_rate)),
@@ -113,6 +122,9 @@ def _print_cross_check(c: dict) -> None:
     def num(v):
         return "-" if v is None else f"{v:.4g}"
 
+    if not c["ran"]:
+        print(f"  cross-check (whole system, general verifier): not run: {c['reason']}")
+        return
     head = "agrees" if c["agrees"] else f"does not agree: {c['reason']}"
     print(f"  cross-check (whole system, general verifier): {head}")
     print(f"    composed metric re-proven: rate {num(c['composed_metric_rate'])}; own metric "

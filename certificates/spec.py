@@ -37,7 +37,7 @@ PRIM_KEYS = {"kind", "demo", "learned", "period", "t_key", "y_key"}
 MOD_KEYS = {"scale", "rotation_deg", "rotation", "time_scale", "offset"}
 PLACE_KEYS = {"weight", "t_offset", "window"}
 ROLLOUT_KEYS = {"dt", "t_end"}
-VERIFY_KEYS = {"cond_bound", "annulus", "rate_fraction"}
+VERIFY_KEYS = {"cond_bound", "annulus", "rate_fraction", "cross_check_budget"}
 DEFAULTS = {"alpha_z": 100.0, "beta_z": 25.0, "alpha_s": 1.0, "n_basis": 50, "gamma": 1.0}
 
 
@@ -237,6 +237,18 @@ def _modulated_checked(src, f, node, prim):
     if "offset" in node:
         offset = v.number_list(src, f"{f}.offset", node["offset"], length=n)
     return prim.modulate(scale=scale, rotation=R, time_scale=k, offset=offset)
+
+
+def cross_check_budget(path: Path) -> int | None:
+    """`verify.cross_check_budget` of a composition spec (cell evaluations of the
+    monolithic cross-check), or None. Not a proof option: no certificate binds it."""
+    if Path(path).suffix.lower() == ".json":
+        return None
+    block = v.load_mapping(path).get("verify", {})
+    if not isinstance(block, dict) or "cross_check_budget" not in block:
+        return None
+    return v.number(str(path), "verify.cross_check_budget", block["cross_check_budget"],
+                    lo=1, hi=10**7, integer=True)
 
 
 def options_from_spec(path: Path) -> Options:

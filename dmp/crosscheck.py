@@ -181,9 +181,39 @@ def spectral_bound(system, region: Box, t_range=None, n: int = 400, seed: int = 
     return best
 
 
+def default_budget(node) -> int:
+    """Cell evaluations a cross-check gets unless told: its interval proofs refine the
+    phases' cells, whose count grows with the sharpness of the basis (docs/certify.md:
+    one letter at N = 10 needs about 4 000, at N = 50 about 16 000)."""
+    n = max((leaf.primitive.n_basis for leaf in node.leaves()), default=10)
+    return 4000 if n <= 10 else 16000 if n <= 50 else 32000
+
+
+def beyond(node) -> str | None:
+    """Why the monolithic proof of `node` is out of reach, said before it starts, or None.
+
+    Its interval proofs refine a grid over the discrete phases (and time, with an
+    oscillator), whose cells multiply with each phase and grow with the sharpness of the
+    basis: measured (docs/certify.md), one letter at N = 50 needs 16 000 cell
+    evaluations (minutes), two phases at N = 5 need 8 000, at N = 10 more than 12 000.
+    """
+    leaves = list(node.leaves())
+    discrete = [leaf for leaf in leaves if leaf.primitive.kind == "discrete"]
+    n = max((leaf.primitive.n_basis for leaf in discrete), default=0)
+    coupled = len(discrete) + (1 if len(leaves) > len(discrete) and discrete else 0)
+    if coupled >= 2 and n > 10:
+        return (f"{len(discrete)} discrete phase(s)" + (" and an oscillator's clock" if
+                len(leaves) > len(discrete) else "") + f" at N = {n} basis functions: the "
+                "monolithic proof refines a grid over all of them, whose cell count is the "
+                "product of theirs (two phases at N = 10 already need more than 12 000 cell "
+                "evaluations); the cross-check is evidence for small compositions "
+                "(N <= 10 for two phases; docs/certify.md)")
+    return None
+
+
 def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
-                          max_primitives: int = 3, budget: int = 4000, rel_tol: float = 0.02,
-                          progress=None) -> CrossCheck:
+                          max_primitives: int = 3, budget: int | None = None,
+                          rel_tol: float = 0.02, progress=None) -> CrossCheck:
     """Prove `node` as one system with `contraction.verify` and compare with the composition.
 
     Parameters
@@ -195,8 +225,9 @@ def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
     max_primitives : int
         Larger trees are refused: the monolithic cost grows steeply with the number of
         phases (see docs/performance.md), which is why composition exists.
-    budget : int
-        Cell evaluations of the interval proof.
+    budget : int, optional
+        Cell evaluations of each interval proof (default `default_budget`); a proof that
+        spends it says so, with the budget to try.
     rel_tol : float
         Relative slack of the tightness comparison; half of it for the interval re-proof
         of the composed rate.
@@ -209,12 +240,16 @@ def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
     from dmp.certify import certify
 
     opts = opts or Options()
+    budget = default_budget(node) if budget is None else int(budget)
     leaves = list(node.leaves())
     if composed is None:
         composed = certify(node, opts)
     if len(leaves) > max_primitives:
         return CrossCheck(False, composed, None, None,
                           f"{len(leaves)} primitives > max_primitives = {max_primitives}")
+    why = beyond(node)
+    if why is not None:
+        return CrossCheck(False, composed, None, None, f"beyond the cross-check: {why}")
     dsys = build(node, form="interval")
     sysm = dsys.system
     yz = sysm.x[: 2 * dsys.n_dims]
@@ -250,9 +285,12 @@ def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
         out.reason = f"the composition is not certified: {composed.reason}"
     elif given is None or given < Fraction(composed.rate) * (1 - Fraction(rel_tol) / 2):
         out.reason = ("the composition's metric does not prove its rate on the whole "
-                      f"system (interval bound {None if given is None else float(given)})")
+                      f"system within budget {budget} (interval bound "
+                      f"{None if given is None else float(given)}): try a larger "
+                      "--cross-check-budget")
     elif not mono.certified:
-        out.reason = f"monolithic proof failed: {mono.reason}"
+        out.reason = (f"the monolithic proof failed within budget {budget}: {mono.reason} "
+                      "(a larger --cross-check-budget may prove it)")
     elif float(composed.rate) > spec * (1 + 1e-9):
         out.reason = (f"composed rate {float(composed.rate):.6g} exceeds the sampled "
                       f"spectral bound {spec:.6g}: the composition claims too much")
@@ -265,4 +303,5 @@ def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
     return out
 
 
-__all__ = ["CrossCheck", "monolithic_crosscheck", "spectral_bound", "switch_times"]
+__all__ = ["CrossCheck", "beyond", "default_budget", "monolithic_crosscheck", "spectral_bound",
+           "switch_times"]

@@ -357,7 +357,14 @@ def test_alpha_s_beyond_a_representable_basis_is_bad_input(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("weight", [1e300, 1.7e308, 1e200])
-def test_huge_weights_are_not_certified_cleanly(tmp_path, weight, capsys):
+def test_huge_weights_are_refused_cleanly(tmp_path, weight, capsys, prims):
+    """In a primitive file: bad input (exit 2, one line). Built in Python: not certified,
+    with the reason, never an OverflowError."""
+    import numpy as np
+
+    from dmp.certify import certify
+    from dmp.primitive import Primitive
+
     learned = tmp_path / "A.json"
     assert main(["learn", str(ROOT / "examples/demos/A.csv"), "--kind", "discrete",
                  "-o", str(learned)]) == 0
@@ -365,11 +372,19 @@ def test_huge_weights_are_not_certified_cleanly(tmp_path, weight, capsys):
     doc["weights"][3][0] = weight
     learned.write_text(json.dumps(doc))
     p = _letter_spec(tmp_path, learned="A.json")
-    code, cert = verify(p)
-    assert code == 1 and "range" in cert["reason"]
-    assert main(["verify", str(learned)]) == 1
-    assert main(["rollout", str(p), "-o", str(tmp_path / "y.csv")]) == 1
-    assert "Traceback" not in capsys.readouterr().err
+    capsys.readouterr()
+    for cmd in (["verify", str(p)], ["verify", str(learned)],
+                ["rollout", str(p), "-o", str(tmp_path / "y.csv")]):
+        assert main(cmd) == 2
+        err = capsys.readouterr().err.strip()
+        assert "weights" in err and len(err.splitlines()) == 1
+    a = prims["A"]
+    w = np.array(a.weights, float)
+    w[3, 0] = weight
+    big = Primitive(a.kind, w, a.tau, a.y0, a.yd0, a.goal, alpha_z=a.alpha_z,
+                    beta_z=a.beta_z, alpha_s=a.alpha_s, gamma=a.gamma)
+    cert = certify(big.modulate())
+    assert not cert.certified and ("range" in cert.reason or "non-finite" in cert.reason)
 
 
 def test_exact_helpers_take_any_size():

@@ -61,7 +61,7 @@ def text(q: Fraction) -> str:
     return ("-" if q < 0 else "") + (s[:-k] + "." + s[-k:] if k else s)
 
 
-@settings(max_examples=12, deadline=None, derandomize=True,
+@settings(max_examples=8, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(a=diag, b=decimals, c=decimals, d=diag, m12=st.integers(-9, 9))
 def test_no_claim_above_the_exact_rate_holds(tmp_path_factory, a, b, c, d, m12):

@@ -176,3 +176,50 @@ def test_cli_cross_check(tmp_path, capsys):
     assert main(["verify", str(general), "--cross-check"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--cross-check applies to DMP" in err[0]
+
+
+def test_beyond_the_cross_check_is_said_before_it_starts(prims, capsys, tmp_path):
+    """At N = 50, a discrete phase with an oscillator (or two discrete phases) is beyond
+    the monolithic proof: said at once, not after minutes of a failing proof."""
+    import time
+
+    from conftest import DEMOS
+
+    from certificates.cli import main
+    from dmp.crosscheck import beyond, default_budget
+
+    node = dmp.parallel([prims["A"].modulate(), prims["heart"].modulate()], [0.5, 0.5])
+    assert "product" in beyond(node) and beyond(prims["A"].modulate()) is None
+    assert default_budget(prims["A"].modulate()) == 16000
+    spec = tmp_path / "s.yaml"
+    spec.write_text(f"primitives:\n  A: {{kind: discrete, demo: {DEMOS / 'A.csv'}}}\n"
+                    f"  h: {{kind: rhythmic, demo: {DEMOS / 'heart.csv'}}}\n"
+                    "plan:\n  parallel: [{primitive: A}, {primitive: h}]\n")
+    t0 = time.perf_counter()
+    assert main(["verify", str(spec), "--cross-check", "--json"]) == 0
+    assert time.perf_counter() - t0 < 30
+    import json
+
+    c = json.loads(capsys.readouterr().out)["cross_check"]
+    assert c["ran"] is False and "beyond the cross-check" in c["reason"]
+
+
+@pytest.mark.slow
+def test_the_cross_check_budget_can_be_set(tmp_path, capsys):
+    import json
+
+    from conftest import DEMOS
+
+    from certificates.cli import main
+    from certificates.spec import cross_check_budget
+
+    spec = tmp_path / "a.yaml"
+    spec.write_text(f"dmp: {{n_basis: 5}}\nverify: {{cross_check_budget: 3}}\nprimitives:\n"
+                    f"  A: {{kind: discrete, demo: {DEMOS / 'A.csv'}}}\nplan: {{primitive: A}}\n")
+    assert cross_check_budget(spec) == 3
+    # the flag wins over the spec; a budget too small says so, with what to try
+    assert main(["verify", str(spec), "--cross-check", "--json",
+                 "--cross-check-budget", "5"]) == 0
+    c = json.loads(capsys.readouterr().out)["cross_check"]
+    assert c["budget"] == 5 and c["ran"] and not c["agrees"]
+    assert "budget 5" in c["reason"] and "--cross-check-budget" in c["reason"]
