@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dmp
 from certificates.errors import InputError
-from dmp.io import load_demo, save_primitive
+from dmp.io import demo_dims, load_demo, save_primitive
 
 NAME = "learn"
 HELP = "learn a primitive from a demonstration (CSV, NPZ or MAT)"
@@ -35,7 +35,8 @@ def run(args) -> int:
 
     prim = dmp.learn(t, y, args.kind, args.alpha_z, args.beta_z, args.alpha_s, args.n_basis,
                      period=args.period, gamma=args.gamma,
-                     name=args.name or Path(args.demo).stem, source=args.demo)
+                     name=args.name or Path(args.demo).stem, source=args.demo,
+                     dims=demo_dims(args.demo) or None)
     save_primitive(prim, args.output)
     from dmp.run import reproduction_error
 

@@ -253,11 +253,15 @@ def movement_figure(traj) -> Figure:
     from dmp.plot import plot_trajectory
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.6))
+    from dmp.io import dim_names
+
     plot_trajectory(a, traj, color="tab:blue", label="rollout")
-    a.set_title("rolled-out movement")
+    dims = dim_names(traj)
+    a.set_title("rolled-out movement" + (f" (projection on {dims[0]}, {dims[1]})"
+                                         if len(dims) > 2 else ""))
     a.legend(handles=_marker_legend(), loc="best", fontsize=8)
     for i in range(traj.y.shape[1]):
-        b.plot(traj.t, traj.y[:, i], lw=1.6, label=f"y{i + 1}")
+        b.plot(traj.t, traj.y[:, i], lw=1.6, label=dims[i])
     b.set_xlabel("t [s]")
     b.set_title("positions over time")
     b.legend(loc="best", fontsize=8)
@@ -295,8 +299,10 @@ def perturbed_figure(nominal, runs) -> Figure:
         a.plot(*nominal.y[0, :2], "o", color=NOMINAL, mec="k", ms=8)
         a.plot(*nominal.y[-1, :2], "D", color=NOMINAL, mec="k", ms=8)
         a.set_aspect("equal", adjustable="datalim")
-        a.set_xlabel("y1")
-        a.set_ylabel("y2")
+        from dmp.io import dim_names
+
+        a.set_xlabel(dim_names(nominal)[0])
+        a.set_ylabel(dim_names(nominal)[1])
     else:
         a.plot(nominal.t, nominal.y[:, 0], color=NOMINAL, lw=2.2, label="nominal")
         a.set_xlabel("t [s]")

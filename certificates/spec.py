@@ -28,7 +28,7 @@ from certificates import validate as v
 from certificates.errors import InputError
 from contraction.errors import PreconditionError
 from dmp.combine import check_rotation, check_window, rotation_2d
-from dmp.io import load_demo, load_primitive
+from dmp.io import demo_dims, load_demo, load_primitive
 from dmp.options import Options
 
 TOP_KEYS = {"dmp", "primitives", "plan", "rollout", "verify"}
@@ -137,7 +137,8 @@ def _primitives(src, base: Path, block, params, sources: dict) -> dict:
             sources[name] = {"demo": str(file), "period": period}
             prim = dmp.learn(t, y, kind, params["alpha_z"], params["beta_z"],
                              params["alpha_s"], params["n_basis"], period=period,
-                             gamma=params["gamma"], name=name, source=str(file))
+                             gamma=params["gamma"], name=name, source=str(file),
+                             dims=demo_dims(file) or None)
         object.__setattr__(prim, "name", name)
         out[name] = prim
     dims = {p.n_dims for p in out.values()}

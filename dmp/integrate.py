@@ -27,6 +27,7 @@ class Trajectory:
     yd : ndarray, shape (T, n) velocities
     x : ndarray, shape (T, n_states) full states (transformation + canonical)
     compiled : bool  whether the C library ran (False: CasADi virtual machine)
+    dims : tuple of str  names of the n dimensions (its primitives' demo columns), or ()
     """
 
     t: np.ndarray
@@ -34,6 +35,7 @@ class Trajectory:
     yd: np.ndarray
     x: np.ndarray
     compiled: bool
+    dims: tuple = ()
 
 
 def rk4_step(system, dt: float) -> ca.Function:

@@ -3,7 +3,8 @@
 Demos: CSV with a header row, first column ``t``, one column per dimension; NPZ
 with arrays ``t`` (P,) and ``y`` (P, n); MATLAB ``.mat`` with the variable (or
 ``struct.field``) names given as options. Trajectories are written in the same
-CSV layout (t, y1..yn, yd1..ydn) or as NPZ (t, y, yd), atomically.
+CSV layout (t, y1..yn, yd1..ydn, or the demo's column names: t, x, y, dx, dy) or as NPZ
+(t, y, yd), atomically.
 """
 
 from __future__ import annotations
@@ -56,6 +57,24 @@ def load_demo(path, t_key: str = "t", y_key: str = "y") -> tuple[np.ndarray, np.
         raise InputError(path, y_key, f"expected t of shape (P,) and y of shape (P, n), got "
                          f"{t.shape} and {y.shape}")
     return t, y
+
+
+def demo_dims(path) -> tuple[str, ...]:
+    """Names of a demo's dimensions: a CSV header's columns after ``t`` (``x, y, z``), or
+    () for NPZ/MAT files and headers of the generic form ``y1, y2, ...``."""
+    path = Path(path)
+    if path.suffix.lower() != ".csv":
+        return ()
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            header = next(csv.reader(fh), [])
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return ()
+    names = tuple(h.strip() for h in header[1:])
+    if not names or len(set(names)) != len(names) or any(not n or len(n) > 40 for n in names) \
+            or names == tuple(f"y{i + 1}" for i in range(len(names))):
+        return ()
+    return names
 
 
 def _load_csv(path):
@@ -145,8 +164,16 @@ def load_primitive(path) -> Primitive:
 
 
 # --- trajectories ---------------------------------------------------------------------------
+def dim_names(traj) -> tuple[str, ...]:
+    """The trajectory's dimension names (its primitives' demo columns), else y1..yn."""
+    n = traj.y.shape[1]
+    dims = tuple(getattr(traj, "dims", ()) or ())
+    return dims if len(dims) == n else tuple(f"y{i + 1}" for i in range(n))
+
+
 def save_trajectory(traj, path) -> None:
-    """Write a Trajectory as CSV (t, y1..yn, yd1..ydn) or NPZ (t, y, yd), atomically."""
+    """Write a Trajectory as CSV (t, then the position columns named as the demo's, else
+    y1..yn, then their velocities d<name> or yd1..ydn) or NPZ (t, y, yd), atomically."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".npz":
@@ -155,7 +182,10 @@ def save_trajectory(traj, path) -> None:
                 np.savez(fh, t=traj.t, y=traj.y, yd=traj.yd)
     elif suffix == ".csv":
         n = traj.y.shape[1]
-        names = ["t"] + [f"y{i + 1}" for i in range(n)] + [f"yd{i + 1}" for i in range(n)]
+        dims = dim_names(traj)
+        speeds = [f"d{d}" for d in dims] if getattr(traj, "dims", ()) else \
+            [f"yd{i + 1}" for i in range(n)]
+        names = ["t"] + list(dims) + speeds
         header = ",".join(names)
         data = np.column_stack([traj.t, traj.y, traj.yd])
         with atomic_path(path) as tmp:

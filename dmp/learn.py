@@ -88,7 +88,8 @@ def demo_hash(kind: str, t: np.ndarray, y: np.ndarray) -> str:
 
 def learn(t, y, kind: str = "discrete", alpha_z: float = 100.0, beta_z: float = 25.0,
           alpha_s: float = 1.0, n_basis: int = 50, *, yd=None, ydd=None, period=None,
-          gamma: float = 1.0, name: str = "", source: str = "demo") -> Primitive:
+          gamma: float = 1.0, name: str = "", source: str = "demo",
+          dims=None) -> Primitive:
     """Learn a primitive from one demonstration.
 
     Parameters
@@ -112,6 +113,9 @@ def learn(t, y, kind: str = "discrete", alpha_z: float = 100.0, beta_z: float = 
         Rhythmic only: limit-cycle radius of the Andronov-Hopf oscillator.
     source : str
         Name used in error messages (e.g. the demo file).
+    dims : sequence of str, length n, optional
+        Names of the dimensions (`dmp.io.demo_dims` reads a CSV demo's header): they
+        label trajectory files and plots.
 
     Returns
     -------
@@ -137,6 +141,12 @@ def learn(t, y, kind: str = "discrete", alpha_z: float = 100.0, beta_z: float = 
         prim = _learn_rhythmic(t, y, given, alpha_z, beta_z, n_basis, period, gamma, source)
     object.__setattr__(prim, "demo_hash", h)
     object.__setattr__(prim, "name", name)
+    if dims is not None:
+        dims = tuple(str(d) for d in dims)
+        if len(dims) != y.shape[1] or len(set(dims)) != len(dims):
+            raise InputError(source, "dims", f"expected {y.shape[1]} distinct names, got "
+                             f"{list(dims)[:6]}")
+        object.__setattr__(prim, "dims", dims)
     return prim
 
 

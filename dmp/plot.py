@@ -12,6 +12,12 @@ DISCRETE = "tab:blue"
 RHYTHMIC = "tab:orange"
 
 
+def dim_names(traj):
+    from dmp.io import dim_names as names
+
+    return names(traj)
+
+
 def plot_trajectory(ax, traj, *, color=DISCRETE, label=None, goal=None, demo=None):
     """Draw a 2-D path (or y against t for 1-D) with start and goal markers."""
     y = traj.y
@@ -24,8 +30,9 @@ def plot_trajectory(ax, traj, *, color=DISCRETE, label=None, goal=None, demo=Non
         g = y[-1, :2] if goal is None else np.asarray(goal)[:2]
         ax.plot(*g, "D", color=color, mec="k", ms=8)
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel("y1")
-        ax.set_ylabel("y2")
+        dims = dim_names(traj)
+        ax.set_xlabel(dims[0])
+        ax.set_ylabel(dims[1])
     else:
         ax.plot(traj.t, y[:, 0], color=color, lw=2, label=label)
         ax.plot(traj.t[0], y[0, 0], "o", color=color, mec="k", ms=8)
@@ -41,9 +48,11 @@ def save_plot(traj, path, *, title="", color=DISCRETE):
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.5))
     plot_trajectory(a, traj, color=color)
-    a.set_title(title or "movement")
+    dims = dim_names(traj)
+    a.set_title((title or "movement") + (f" (projection on {dims[0]}, {dims[1]})"
+                                         if len(dims) > 2 else ""))
     for i in range(traj.y.shape[1]):
-        b.plot(traj.t, traj.y[:, i], lw=1.5, label=f"y{i + 1}")
+        b.plot(traj.t, traj.y[:, i], lw=1.5, label=dims[i])
     b.set_xlabel("t [s]")
     b.set_title("positions")
     b.legend(loc="best")

@@ -43,6 +43,9 @@ class Primitive:
     alpha_z, beta_z, alpha_s, gamma : float
         Gains; alpha_s is used by discrete primitives, gamma (limit-cycle radius)
         by rhythmic ones.
+    dims : tuple of str, length n, or ()
+        Names of the dimensions (the demo's column names, e.g. ``("x", "y", "z")``);
+        they label files and plots and are no part of the dynamics (nor of its hash).
     demo_hash : str
         sha256 of the demonstration arrays this primitive was learned from.
     """
@@ -59,6 +62,7 @@ class Primitive:
     gamma: float = 1.0
     demo_hash: str = ""
     name: str = field(default="", compare=False)
+    dims: tuple = field(default=(), compare=False)  # names of the dimensions (a demo's columns)
 
     @property
     def n_dims(self) -> int:
@@ -147,9 +151,12 @@ class Primitive:
     def to_dict(self) -> dict:
         d = self._scalars()
         demo_hash = d.pop("demo_hash")  # the files' field order, kept
-        return {**d, "y0": self.y0.tolist(), "yd0": self.yd0.tolist(),
-                "goal": self.goal.tolist(), "weights": self.weights.tolist(),
-                "demo_hash": demo_hash, "name": self.name}
+        out = {**d, "y0": self.y0.tolist(), "yd0": self.yd0.tolist(),
+               "goal": self.goal.tolist(), "weights": self.weights.tolist(),
+               "demo_hash": demo_hash, "name": self.name}
+        if self.dims:
+            out["dims"] = list(self.dims)
+        return out
 
     def _scalars(self) -> dict:
         """Every field of `to_dict` but the arrays and the name."""
@@ -228,7 +235,12 @@ def primitive_from_dict(d, source: str) -> Primitive:
             raise InputError(source, k, f"expected {n} numbers, got {v.shape[0]}")
     if params.get("n_basis") != w.shape[0]:
         raise InputError(source, "params.n_basis", f"expected {w.shape[0]} (rows of weights)")
+    dims = d.get("dims", [])
+    if not (isinstance(dims, list) and all(isinstance(x, str) and 0 < len(x) <= 40
+                                           for x in dims) and len(dims) in (0, n)
+            and len(set(dims)) == len(dims)):
+        raise InputError(source, "dims", f"expected {n} distinct names (strings), or none")
     return Primitive(d["kind"], w, pos("tau", d, "tau"), vecs["y0"], vecs["yd0"], vecs["goal"],
                      alpha_z=pos("alpha_z"), beta_z=pos("beta_z"), alpha_s=pos("alpha_s"),
                      gamma=pos("gamma"), demo_hash=str(d.get("demo_hash", "")),
-                     name=str(d.get("name", "")))
+                     name=str(d.get("name", "")), dims=tuple(dims))

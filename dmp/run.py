@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -68,7 +69,14 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *, compiled: boo
         warnings.warn(f"cdmp: integrating an uncertified node without compiling it ({msg})",
                       UncertifiedWarning, stacklevel=2)
         compiled = False
-    return integrate.rollout(node, dt, t_end, compiled=compiled)
+    traj = integrate.rollout(node, dt, t_end, compiled=compiled)
+    return dataclasses.replace(traj, dims=node_dims(node))
+
+
+def node_dims(node) -> tuple[str, ...]:
+    """The names of a plan's dimensions: its primitives' own, when they all agree."""
+    names = {leaf.primitive.dims for leaf in node.leaves()}
+    return names.pop() if len(names) == 1 else ()
 
 
 def reproduction_error(prim, t, y) -> tuple[float, float]:

@@ -119,3 +119,34 @@ def test_output_policy_of_verify(tmp_path, capsys):
                "plan: {primitive: A, scale: -1}\n")
     code, out = run(dmp_bad)
     assert code == 2 and not out.exists()
+
+
+def test_demo_column_names_survive_into_primitives_rollouts_and_plots(tmp_path, capsys):
+    import numpy as np
+
+    t = np.linspace(0.0, 1.0, 200)
+    np.savetxt(tmp_path / "d.csv", np.column_stack([t, np.sin(t), np.cos(t), t**2]),
+               delimiter=",", header="t,x,y,z", comments="")
+    prim = tmp_path / "p.json"
+    assert main(["learn", str(tmp_path / "d.csv"), "--kind", "discrete", "-o", str(prim)]) == 0
+    assert json.loads(prim.read_text())["dims"] == ["x", "y", "z"]
+    spec = tmp_path / "s.yaml"
+    spec.write_text("primitives:\n  P: {kind: discrete, learned: p.json}\nplan: {primitive: P}\n")
+    out = tmp_path / "o.csv"
+    assert main(["rollout", str(spec), "-o", str(out), "--t-end", "0.2",
+                 "--plot", str(tmp_path / "o.png")]) == 0
+    assert out.read_text().splitlines()[0] == "t,x,y,z,dx,dy,dz"
+    # a primitive file without names (older files) still loads, and rolls out as y1..yn
+    doc = json.loads(prim.read_text())
+    del doc["dims"]
+    prim.write_text(json.dumps(doc))
+    assert main(["rollout", str(spec), "-o", str(out), "--t-end", "0.2"]) == 0
+    assert out.read_text().splitlines()[0] == "t,y1,y2,y3,yd1,yd2,yd3"
+
+
+def test_the_dimension_names_are_no_part_of_the_dynamics(prims):
+    import dataclasses
+
+    a = prims["A"]
+    named = dataclasses.replace(a, dims=("x", "y"))
+    assert named.content_hash() == a.content_hash()
