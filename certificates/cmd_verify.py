@@ -19,7 +19,6 @@ from typing import Any
 
 from certificates.atomic import write_text_atomic
 from certificates.errors import InputError
-from certificates.general import GeneralProblem, general_problem_from_mapping
 from certificates.output import (
     FORMAT,
     FORMAT_VERSION,
@@ -108,6 +107,8 @@ def _run(args: argparse.Namespace) -> int:
             raise InputError(path, "", "--cross-check applies to DMP composition specs, not "
                              "to general-system specs")
         digest = file_sha256(path)  # of the spec as loaded, before the (long) proof
+        from certificates.general import general_problem_from_mapping  # SymPy: only here
+
         problem = general_problem_from_mapping(data, str(path))
         _check_sos_size(problem)
         return verify_general(problem, args, spec_sha256=digest)
@@ -117,7 +118,7 @@ def _run(args: argparse.Namespace) -> int:
                      "DMP composition spec (keys 'primitives', 'plan')")
 
 
-def _check_sos_size(problem: GeneralProblem) -> None:
+def _check_sos_size(problem) -> None:
     """Refuse, before building it, an SOS program that cannot fit (exit 2)."""
     if problem.method not in ("auto", "sos") or problem.metric is not None:
         return
@@ -185,7 +186,7 @@ def resolve_verify():
     return fn if callable(fn) else None
 
 
-def verify_general(problem: GeneralProblem, args, spec_sha256: str | None = None) -> int:
+def verify_general(problem, args, spec_sha256: str | None = None) -> int:
     """Run the verifier on a parsed general spec, write outputs, print, return exit code."""
     verify = resolve_verify()
     if verify is None:
@@ -249,7 +250,7 @@ def _accepted_kwargs(fn) -> set[str] | None:
     return {p.name for p in params}
 
 
-def summarize(cert, problem: GeneralProblem) -> dict:
+def summarize(cert, problem) -> dict:
     """The `--json` summary of a certificate (plain Python values, floats may be inf/nan).
 
     ``ok`` is the exit-0 condition: certified, and the claimed rate holds if one was given.
