@@ -28,8 +28,6 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 
-DOMAIN_KINDS = ("nonneg", "pos", "nonzero", "unit")  # >= 0, > 0, != 0, in [-1, 1]
-
 
 @dataclass(frozen=True)
 class AsWritten:
@@ -177,6 +175,8 @@ def lift(system, *exprs: ca.SX) -> Lifted:
 def _operand(expr, c, new_syms) -> ca.SX:
     if expr is not None:
         return expr
+    if not np.isfinite(c):
+        return ca.SX(c)  # stays what it is: no enclosure of it is finite anyway
     s = new_syms.get(c)
     if s is None:
         s = new_syms[c] = ca.SX.sym(f"__k{len(new_syms)}")
