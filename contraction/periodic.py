@@ -21,11 +21,9 @@ from __future__ import annotations
 from fractions import Fraction
 
 import casadi as ca
-import sympy as sp
 from flint import arb
 
 from contraction.as_written import lift
-from contraction.symbolic import float_to_rational, state_symbols, sx_to_sympy
 
 # multiples of 2 pi a periodic state's width may stand for (1/k turn, 1 or 2 turns)
 TURNS = (Fraction(1, 6), Fraction(1, 4), Fraction(1, 3), Fraction(1, 2), Fraction(1),
@@ -45,6 +43,8 @@ def turns_of(width: float) -> Fraction | None:
 
 def covers(lo: float, hi: float, period) -> bool:
     """Rigorous: the box [lo, hi] is at least one `period` (SymPy number) wide."""
+    import sympy as sp
+
     width = arb(Fraction(hi).numerator) / arb(Fraction(hi).denominator) - \
         arb(Fraction(lo).numerator) / arb(Fraction(lo).denominator)
     p = sp.Rational(period) if isinstance(period, Fraction) else period
@@ -66,6 +66,10 @@ def periodicity_problem(system, region, metric: ca.SX | None = None) -> str | No
     """
     if not region.periodic:
         return None
+    import sympy as sp  # only for systems with periodic states
+
+    from contraction.symbolic import float_to_rational, state_symbols, sx_to_sympy
+
     lifted = lift(system, *([ca.SX(metric)] if metric is not None else []))
     values = [s if s is not None else float_to_rational(v)
               for s, v in zip(lifted.symbolic, lifted.value, strict=True)]
@@ -109,6 +113,8 @@ def periodicity_problem(system, region, metric: ca.SX | None = None) -> str | No
 
 
 def _first_not_periodic(reads, theta, period) -> str | None:
+    import sympy as sp
+
     for label, e in reads:
         d = e.subs(theta, theta + period) - e
         if d == 0:

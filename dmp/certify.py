@@ -37,7 +37,6 @@ from contraction import compose
 from contraction.certificate import CERTIFIED, NOT_CERTIFIED, Certificate
 from contraction.errors import BeyondRange, InputError
 from contraction.exact import sqrt_up
-from contraction.prove import prove_contraction
 from contraction.region import Box
 from dmp import cache
 from dmp.combine import Modulated, Parallel, Sequence
@@ -58,11 +57,25 @@ def transformation_certificate(alpha_z: float, beta_z: float, tau: float, n: int
 
     Proven on one dimension (2 states) and extended exactly to n decoupled
     dimensions with the metric ``I_n (x) M`` (same rate, same cond).
+
+    The Jacobian scales with 1/tau, so a metric searched once for (alpha_z, beta_z,
+    cond_bound) serves every tau: its rate at tau = 1 divided by tau is proposed and
+    decided exactly (rational LDL^T on the exact Jacobian of this tau's graph), its
+    cond recomputed exactly. The search (an LMI and interval proof, with the SDP
+    solver) runs only when nothing proposed holds; what it finds is kept, on disk too,
+    as a proposal (never believed: decided again every time).
     """
     one = transformation_1d(alpha_z, beta_z, tau)
-    cert = prove_contraction(one, Box((-1.0, -1.0), (1.0, 1.0)), cond_bound=cond_bound)
-    if not cert.certified:
-        return cert
+    proposal = _scaled_proposal(alpha_z, beta_z, cond_bound)
+    cert = _exactly(one, proposal, tau, cond_bound) if proposal is not None else None
+    if cert is None:
+        from contraction.prove import prove_contraction  # the SDP solver: only here
+
+        cert = prove_contraction(one, Box((-1.0, -1.0), (1.0, 1.0)), cond_bound=cond_bound)
+        if not cert.certified:
+            return cert
+        _keep_proposal(alpha_z, beta_z, cond_bound, cert.metric, Fraction(cert.rate) *
+                       _fraction(tau))
     m2 = [[Fraction(v) for v in row] for row in cert.metric]
     # state order of the composed system is (y_1..y_n, z_1..z_n)
     m = [[Fraction(0)] * (2 * n) for _ in range(2 * n)]
@@ -78,6 +91,66 @@ def transformation_certificate(alpha_z: float, beta_z: float, tau: float, n: int
                       extra={"label": "transformation system", "alpha_z": alpha_z,
                              "beta_z": beta_z, "tau": tau})
     return out
+
+
+def _proposal_key(alpha_z, beta_z, cond_bound) -> str:
+    return (f"{float(alpha_z)!r}|{float(beta_z)!r}|{float(cond_bound)!r}|"
+            f"{cache.code_version('contraction.prove', 'contraction.lmi')}")
+
+
+_proposals: dict = {}
+
+
+def _scaled_proposal(alpha_z, beta_z, cond_bound):
+    """(metric, rate at tau = 1) found before for these gains, or None."""
+    key = _proposal_key(alpha_z, beta_z, cond_bound)
+    if key not in _proposals:
+        hit = cache.get("transformation", key)
+        try:
+            _proposals[key] = None if hit is None else (
+                [[Fraction(v) for v in row] for row in hit["metric"]], Fraction(hit["rate"]))
+        except (KeyError, TypeError, ValueError, ZeroDivisionError):
+            _proposals[key] = None  # an unreadable entry is a miss
+    return _proposals[key]
+
+
+def _keep_proposal(alpha_z, beta_z, cond_bound, metric, rate1: Fraction) -> None:
+    key = _proposal_key(alpha_z, beta_z, cond_bound)
+    m = [[Fraction(v) for v in row] for row in metric]
+    _proposals[key] = (m, rate1)
+    cache.put("transformation", key, {"metric": [[str(v) for v in row] for row in m],
+                                      "rate": str(rate1)})
+
+
+def _exactly(one, proposal, tau, cond_bound) -> Certificate | None:
+    """The proposed metric at rate (rate at tau = 1) / tau, decided exactly on this tau's
+    graph, or None when it does not hold (then the search runs)."""
+    from contraction.as_written import exact_jacobian
+    from contraction.exact import condition_bound, dyadic_above, is_positive_definite
+
+    metric, rate1 = proposal
+    A = exact_jacobian(one)
+    if A is None or len(metric) != 2 or not is_positive_definite(metric):
+        return None
+    cond = condition_bound(metric)
+    if cond is None or not cond <= cond_bound:
+        return None
+    rate = rate1 / _fraction(tau)
+    for _ in range(3):  # the float Jacobian is A(1)/tau only to rounding: shave, retry
+        rate = rate - dyadic_above(rate * Fraction(1, 2**30), 8)
+        neg = [[-(sum(A[k][i] * metric[k][j] + metric[i][k] * A[k][j] for k in range(2))
+                  + 2 * rate * metric[i][j]) for j in range(2)] for i in range(2)]
+        if rate > 0 and is_positive_definite(neg):
+            return Certificate(
+                property="contraction", status=CERTIFIED, rate=rate, metric=metric,
+                cond=cond, region={"states": "all (y, z): the system is linear"},
+                method="exact:scaled-metric",
+                checks=["metric of an earlier search for these gains (the Jacobian scales "
+                        "with 1/tau), re-decided here",
+                        "A^T M + M A + 2 rate M < 0 exactly (rational LDL^T, on the exact "
+                        "Jacobian of this tau's graph)",
+                        f"cond(M) <= {cond:.6g} from exact eigenvalue bounds"])
+    return None
 
 
 def discrete_phase_certificate(rate: Fraction, label: str) -> Certificate:

@@ -21,8 +21,10 @@ from fractions import Fraction
 import numpy as np
 from flint import arb
 
+from contraction import float_intervals as fi
 from contraction.errors import BeyondRange
 from contraction.exact import sqrt_up
+from contraction.float_intervals import down, point, up
 from dmp import basis
 
 DEFAULT_CELLS = 500
@@ -51,9 +53,13 @@ def _q_upper(diffs: list[arb]) -> list[arb]:
     return out
 
 
-def discrete_coupling_bound(weights: np.ndarray, alpha_s: float, cells: int = DEFAULT_CELLS,
-                            s_range: tuple[float, float] = (0.0, 1.0)) -> Fraction:
-    """Rigorous upper bound of ``sup_s ||dF/ds||_2`` for the discrete forcing term.
+def discrete_coupling_bound_arb(weights: np.ndarray, alpha_s: float,
+                                cells: int = DEFAULT_CELLS,
+                                s_range: tuple[float, float] = (0.0, 1.0)) -> Fraction:
+    """`discrete_coupling_bound` computed cell by cell in arb ball arithmetic: the
+    reference the vectorised version is tested against (about 50 times slower).
+
+    Rigorous upper bound of ``sup_s ||dF/ds||_2`` for the discrete forcing term.
 
     ``F(s) = s sum_i w_i q_i(s)``, ``dF/ds = sum_i w_i q_i (1 + s (a_i' - abar'))`` with
     ``a_i = -h_i (s - c_i)^2``.
@@ -95,6 +101,92 @@ def discrete_coupling_bound(weights: np.ndarray, alpha_s: float, cells: int = DE
         raise BeyondRange("the phase coupling bound is beyond the float range (weights or "
                           "alpha_s too large)")
     return _round_up(best)
+
+
+def discrete_coupling_bound(weights: np.ndarray, alpha_s: float, cells: int = DEFAULT_CELLS,
+                            s_range: tuple[float, float] = (0.0, 1.0)) -> Fraction:
+    """Rigorous upper bound of ``sup_s ||dF/ds||_2`` for the discrete forcing term.
+
+    The bound of `discrete_coupling_bound_arb` (same cells, same reference basis per
+    cell, same formula), computed for all cells and bases at once with float arrays
+    rounded outward (`contraction.float_intervals`): every float operation is moved one
+    float away from the exact result, exp is bounded without trusting libm, and sums of
+    nonnegative terms carry their worst-case rounding. Slightly looser than arb's
+    (relative ~1e-4 from the exp bound), about 50 times faster.
+
+    Parameters
+    ----------
+    weights : ndarray, shape (N, n)
+    alpha_s : float
+    cells : int
+        Number of equal cells of `s_range` (more: tighter, slower).
+
+    Returns
+    -------
+    Fraction  (an upper bound, rounded up)
+    """
+    w = np.asarray(weights, float)
+    c, h = basis.gaussian_centres(w.shape[0], alpha_s)
+    edges = np.linspace(s_range[0], s_range[1], cells + 1)
+    s0, s1 = edges[:-1, None], edges[1:, None]  # (cells, 1): the cells, exactly
+    ref = np.argmin(np.abs(c[None, :] - 0.5 * (s0 + s1)), axis=1)  # basis k per cell
+    hk, ck = point(h[ref][:, None]), point(c[ref][:, None])  # (cells, 1)
+    hi, ci = point(h[None, :]), point(c[None, :])  # (1, N)
+    # a_i - a_k = A s^2 + B s + C, A = h_k - h_i, B = 2 (h_i c_i - h_k c_k),
+    # C = h_k c_k^2 - h_i c_i^2: an upper bound over the cell
+    A = fi.sub(hk, hi)
+    B = fi.mul(point(2.0), fi.sub(fi.mul(hi, ci), fi.mul(hk, ck)))
+    C = fi.sub(fi.mul(hk, fi.sq(ck)), fi.mul(hi, fi.sq(ci)))
+
+    def quad_upper(s):
+        return fi.add(fi.add(fi.mul(A, fi.sq(s)), fi.mul(B, s)), C)[1]
+
+    ends = np.maximum(quad_upper(point(s0)), quad_upper(point(s1)))
+    cell = (np.broadcast_to(s0, A[0].shape), np.broadcast_to(s1, A[0].shape))
+    convex = A[0] >= 0  # certainly: the maximum is at an end of the cell (A = 0: linear)
+    concave = A[1] < 0  # certainly: at the vertex if the slope changes sign in the cell
+    slope0 = fi.add(fi.mul(fi.mul(point(2.0), A), point(s0)), B)
+    slope1 = fi.add(fi.mul(fi.mul(point(2.0), A), point(s1)), B)
+    vertex_in = ~((slope0[1] < 0) | (slope1[0] > 0))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        # C - B^2/(4A) = C + B^2/(4|A|) with |A| >= -A[1] > 0 (used only where concave)
+        b2 = fi.sq(B)[1]
+        vertex = up(C[1] + up(b2 / down(4.0 * -A[1])))
+    natural = quad_upper(cell)  # A may vanish: the plain enclosure on the cell
+    diff_up = np.where(convex, ends,
+                       np.where(concave, np.where(vertex_in, np.maximum(ends, vertex), ends),
+                                natural))
+    diff_up = np.where(np.isfinite(diff_up), diff_up, np.inf)
+    q = np.minimum(1.0, fi.exp_upper(np.minimum(diff_up, 0.0)))
+    q = np.where(diff_up >= 0, 1.0, q)  # q_i <= min(1, exp(sup(a_i - a_k)))
+    # |a_i'| = |2 h_i (s - c_i)| <= 2 h_i max(|s0 - c_i|, |s1 - c_i|)
+    dist = np.maximum(np.abs(fi.sub(point(s0), ci)[0]), np.abs(fi.sub(point(s0), ci)[1]))
+    dist = np.maximum(dist, np.maximum(np.abs(fi.sub(point(s1), ci)[0]),
+                                       np.abs(fi.sub(point(s1), ci)[1])))
+    da = up(up(2.0 * h[None, :]) * dist)
+    dbar = fi.sum_upper(up(q * da), axis=1)[:, None]
+    wn = _norms_upper(w)  # (N,)
+    part0 = np.minimum(fi.sum_upper(up(wn[None, :] * q), axis=1), wn.max())
+    dw = _pair_norms_upper(w)[ref]  # (cells, N): ||w_i - w_k||
+    part1 = fi.sum_upper(up(up(dw * q) * up(da + dbar)), axis=1)
+    smax = np.maximum(np.abs(edges[:-1]), np.abs(edges[1:]))
+    total = up(part0 + up(smax * part1))
+    best = float(total.max(initial=0.0))
+    if not math.isfinite(best):
+        raise BeyondRange("the phase coupling bound is beyond the float range (weights or "
+                          "alpha_s too large)")
+    return _round_up(best)
+
+
+def _norms_upper(w: np.ndarray) -> np.ndarray:
+    """Upper bounds of the Euclidean norms of the rows of w, shape (N,)."""
+    return up(np.sqrt(fi.sum_upper(fi.sq(point(w))[1], axis=1)))
+
+
+def _pair_norms_upper(w: np.ndarray) -> np.ndarray:
+    """Upper bounds of ``||w_i - w_k||_2`` for all pairs, shape (N, N) (row k, column i)."""
+    d = fi.sub(point(w[None, :, :]), point(w[:, None, :]))
+    return up(np.sqrt(fi.sum_upper(fi.sq(d)[1], axis=2)))
 
 
 def _quad_diff(hk, ck, hi, ci, s0, s1) -> arb:

@@ -1,0 +1,104 @@
+"""Interval arithmetic on float arrays by outward rounding (vectorised, no arb).
+
+IEEE 754 rounds every +, -, *, / and sqrt to the nearest float, so the exact result of
+one operation on floats lies between the neighbours of the rounded one:
+``nextafter(r, -inf) <= exact <= nextafter(r, +inf)`` (also where the spacing of the
+floats changes at a power of two, and for subnormal results). Each function here
+computes with numpy and moves the result one float outward, so ``(lo, hi)`` arrays
+enclose the exact real results, element by element. numpy evaluates each elementwise
+operation on its own (no fused multiply-add), which the argument needs.
+
+`exp_upper` bounds exp from above without trusting the platform's `exp` (whose
+accuracy IEEE does not fix): a truncated Taylor series bounds ``e^u`` from below for
+u >= 0, so ``e^-u <= 1 / T4(u)``, used on ``x / 2^m`` and squared back m times.
+
+The arrays are (lo, hi) pairs; an interval that may be unbounded holds infinities, and
+every consumer treats a non-finite upper bound as "no bound".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+UP, DOWN = np.inf, -np.inf
+
+
+def up(x) -> np.ndarray:
+    """The next float above x (an upper bound of the exact value x was rounded from)."""
+    return np.nextafter(x, UP)
+
+
+def down(x) -> np.ndarray:
+    return np.nextafter(x, DOWN)
+
+
+def point(x) -> tuple[np.ndarray, np.ndarray]:
+    """The degenerate interval of exact floats."""
+    x = np.asarray(x, float)
+    return x, x
+
+
+def add(a, b):
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow: an infinite bound
+        return down(a[0] + b[0]), up(a[1] + b[1])
+
+
+def sub(a, b):
+    with np.errstate(over="ignore", invalid="ignore"):
+        return down(a[0] - b[1]), up(a[1] - b[0])
+
+
+def mul(a, b):
+    with np.errstate(over="ignore", invalid="ignore"):
+        p = np.stack(np.broadcast_arrays(a[0] * b[0], a[0] * b[1], a[1] * b[0],
+                                         a[1] * b[1]))
+    return down(p.min(axis=0)), up(p.max(axis=0))
+
+
+def sq(a):
+    lo, hi = np.asarray(a[0], float), np.asarray(a[1], float)
+    m_lo = np.where((lo <= 0) & (hi >= 0), 0.0, np.minimum(np.abs(lo), np.abs(hi)))
+    m_hi = np.maximum(np.abs(lo), np.abs(hi))
+    with np.errstate(over="ignore"):  # an overflow is an infinite (no) bound
+        return down(m_lo * m_lo), up(m_hi * m_hi)
+
+
+def sum_upper(x, axis=-1) -> np.ndarray:
+    """An upper bound of the exact sum of nonnegative floats along `axis`.
+
+    Any order of float summation of n terms errs by at most (n - 1) u sum|x_i|
+    (u = 2^-53, Higham's gamma_{n-1} to first order; the factor below covers it with
+    room to spare), so the computed sum times (1 + 2 n u), rounded up, bounds it.
+    """
+    x = np.asarray(x, float)
+    n = x.shape[axis] if x.ndim else 1
+    return up(up(np.sum(x, axis=axis)) * (1.0 + 2.0 * (n + 1) * 2.0**-53))
+
+
+def exp_upper(x) -> np.ndarray:
+    """Elementwise upper bound of exp(x) for x <= 0 (x > 0 gives an upper bound >= 1 of
+    nothing useful: callers clamp with min(1, .)). Below -700 the bound of -700 is used.
+
+    With u = -x / 2^m <= 1/16: e^-u <= 1 / (1 + u + u^2/2 + u^3/6 + u^4/24), whose
+    relative excess is below u^5/120 < 1e-8; squaring m times (rounded up) gives
+    e^x <= (1 / T4(u))^(2^m), within a relative 1e-4 of e^x on [-700, 0].
+    """
+    x = np.maximum(np.minimum(np.asarray(x, float), 0.0), -700.0)
+    mag = -x
+    m = np.zeros(x.shape, dtype=int)
+    big = mag > 1.0 / 16
+    m[big] = np.ceil(np.log2(mag[big] * 16.0)).astype(int)
+    # an exact power-of-two scaling (no underflow in this range), checked, not assumed
+    u = np.ldexp(mag, -m)
+    m = np.where(u > 1.0 / 16, m + 1, m)
+    u = np.ldexp(mag, -m)
+    # T4(u) from below: every term is >= 0, each operation rounded down
+    u2 = down(u * u)
+    u3 = down(u2 * u)
+    u4 = down(u3 * u)
+    t4 = down(down(down(down(1.0 + u) + down(u2 / 2.0)) + down(u3 / 6.0)) + down(u4 / 24.0))
+    b = up(1.0 / t4)
+    for step in range(int(m.max(initial=0))):
+        more = m > step
+        b = np.where(more, up(b * b), b)
+    return b
