@@ -39,7 +39,7 @@ from contraction.errors import BeyondRange, InputError
 from contraction.exact import sqrt_up
 from contraction.region import Box
 from dmp import cache
-from dmp.combine import Modulated, Parallel, Sequence
+from dmp.combine import Modulated, Parallel, Sequence, as_node
 from dmp.compose import build, shared_constants, transformation_tau
 from dmp.coupling import discrete_coupling_bound, rotation_norm_bound
 from dmp.options import Options, annuli
@@ -231,6 +231,7 @@ def certify(node, opts: Options | None = None, progress=None) -> Certificate:
     `progress`, if given, is called as ``progress(done, total, label)`` per primitive.
     """
     opts = opts or Options()
+    node = as_node(node, "dmp.certify.certify")
     try:
         alpha_z, beta_z, tau_demo = shared_constants(node)
         dsys = build(node)

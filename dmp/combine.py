@@ -158,7 +158,10 @@ class Parallel(_Group):
     t_offset: float = 0.0
 
     def __post_init__(self):
-        nodes, w = tuple(self.nodes), tuple(self.weights)
+        if isinstance(self.nodes, str) or not hasattr(self.nodes, "__iter__"):
+            raise TypeError("parallel: expected a list of nodes")
+        nodes = tuple(as_node(n, f"parallel node {i}") for i, n in enumerate(self.nodes))
+        w = tuple(self.weights)
         if not nodes:
             raise InputError(SRC, "parallel", "expected at least one node")
         if len(w) != len(nodes):
@@ -195,7 +198,9 @@ class Sequence(_Group):
     t_offset: float = 0.0
 
     def __post_init__(self):
-        nodes = tuple(self.nodes)
+        if isinstance(self.nodes, str) or not hasattr(self.nodes, "__iter__"):
+            raise TypeError("sequence: expected a list of nodes")
+        nodes = tuple(as_node(n, f"sequence node {i}") for i, n in enumerate(self.nodes))
         if not nodes:
             raise InputError(SRC, "sequence", "expected at least one node")
         offs, wins = tuple(self.t_offsets), tuple(tuple(w) for w in self.windows)
@@ -226,6 +231,21 @@ def check_window(w, field="window", source=SRC) -> tuple[float, float, float, fl
     return vals
 
 
+def as_node(node, where: str = "node"):
+    """`node` as a combination node: a `Primitive` stands for itself unmodulated.
+
+    Raises TypeError (one line, naming `where` and what was expected) for anything else.
+    """
+    from dmp.primitive import Primitive
+
+    if isinstance(node, Primitive):
+        return node.modulate()
+    if isinstance(node, Modulated | Parallel | Sequence):
+        return node
+    raise TypeError(f"{where}: expected a node (a Primitive, primitive.modulate(...), "
+                    f"dmp.parallel or dmp.sequence), got {type(node).__name__}")
+
+
 def _same_dims(nodes, field):
     dims = {nd.n_dims for nd in nodes}
     if len(dims) != 1:
@@ -233,13 +253,22 @@ def _same_dims(nodes, field):
 
 
 def parallel(nodes, weights) -> Parallel:
-    """Parallel combination ``p = sum_j w_j p_j`` (weights >= 0)."""
-    return Parallel(tuple(nodes), tuple(weights))
+    """Parallel combination ``p = sum_j w_j p_j`` (weights >= 0); a node may be a Primitive."""
+    return Parallel(_items(nodes, "parallel", "nodes"), _items(weights, "parallel", "weights"))
 
 
 def sequence(nodes, t_offsets, windows) -> Sequence:
-    """Sequential combination with time offsets and smoothstep windows."""
-    return Sequence(tuple(nodes), tuple(t_offsets), tuple(windows))
+    """Sequential combination with time offsets and smoothstep windows; a node may be a
+    Primitive."""
+    return Sequence(_items(nodes, "sequence", "nodes"), _items(t_offsets, "sequence",
+                                                               "t_offsets"),
+                    _items(windows, "sequence", "windows"))
+
+
+def _items(seq, what: str, name: str) -> tuple:
+    if isinstance(seq, str | bytes) or not hasattr(seq, "__iter__"):
+        raise TypeError(f"{what}: expected a list of {name}, got {type(seq).__name__}")
+    return tuple(seq)
 
 
 def smoothstep(u):
@@ -293,4 +322,4 @@ def node_key(node) -> tuple:
         return ("s", tuple(map(float, node.t_offsets)),
                 tuple(tuple(map(float, w)) for w in node.windows), float(node.t_offset),
                 tuple(node_key(c) for c in node.nodes))
-    raise TypeError(f"not a combination node: {type(node).__name__}")
+    return node_key(as_node(node))

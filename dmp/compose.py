@@ -20,7 +20,7 @@ import numpy as np
 from contraction.errors import PreconditionError
 from contraction.system import System
 from dmp.basis import unit_vector
-from dmp.combine import Modulated, Parallel, Sequence, window
+from dmp.combine import Modulated, Parallel, Sequence, as_node, window
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,6 +109,7 @@ def build(node, form: str = "rollout") -> DMPSystem:
     """
     if form not in ("rollout", "interval"):
         raise ValueError(f"unknown form {form!r}")
+    node = as_node(node, "dmp.build")
     alpha_z, beta_z, tau_demo = shared_constants(node)
     tau = transformation_tau(node, tau_demo)
     n = node.n_dims

@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 
 from dmp import integrate
-from dmp.combine import node_key
+from dmp.combine import as_node, node_key
 from dmp.compose import DMPSystem
 from dmp.options import Options
 
@@ -40,7 +40,7 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *, compiled: boo
 
     Parameters
     ----------
-    node : Modulated, Parallel or Sequence
+    node : Primitive, Modulated, Parallel or Sequence
     dt, t_end : step and duration (see `dmp.integrate.rollout`).
     compiled : bool
         False runs CasADi's virtual machine even for a certified node.
@@ -61,6 +61,11 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *, compiled: boo
     if isinstance(node, DMPSystem):
         raise TypeError("dmp.rollout takes a combination node; use dmp.integrate.rollout for a "
                         "built system")
+    node = as_node(node, "dmp.rollout")  # a Primitive rolls out as itself
+    for name, v in (("dt", dt), ("t_end", t_end)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)
+                              or not np.isfinite(v) or v <= 0):
+            raise ValueError(f"dmp.rollout: expected {name} > 0, got {v!r}")
     cert = certificate_for(node, options)
     if not cert.certified:
         msg = f"not certified: {cert.reason}"
