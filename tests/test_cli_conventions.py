@@ -150,3 +150,14 @@ def test_the_dimension_names_are_no_part_of_the_dynamics(prims):
     a = prims["A"]
     named = dataclasses.replace(a, dims=("x", "y"))
     assert named.content_hash() == a.content_hash()
+
+
+def test_the_readme_python_example_runs(monkeypatch):
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    monkeypatch.chdir(ROOT)
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)  # noqa: S102 - our own README
+    assert scope["traj"].y.shape[1] == 2 and scope["alone"].y.shape == (1001, 2)
