@@ -161,3 +161,31 @@ def test_the_readme_python_example_runs(monkeypatch):
     scope: dict = {}
     exec(compile(code, "README.md", "exec"), scope)  # noqa: S102 - our own README
     assert scope["traj"].y.shape[1] == 2 and scope["alone"].y.shape == (1001, 2)
+
+
+def test_verify_says_what_a_certificate_promises(tmp_path, capsys):
+    spec = tmp_path / "s.yaml"
+    spec.write_text("system: {states: [x, y], dynamics: {x: \"-x + 0.5*y\", y: \"-2*y\"}}\n"
+                    "region: {box: {x: [-1, 1], y: [-1, 1]}}\n")
+    assert main(["verify", str(spec)]) == 0
+    out = capsys.readouterr().out
+    assert "promise:" in out and "exp(-" in out and "sqrt(cond(M))" in out
+    assert "upper bound" in out  # the overshoot factor is called what it is
+
+
+def test_a_three_dimensional_plot_says_it_is_a_projection(tmp_path, monkeypatch):
+    import numpy as np
+
+    from dmp import plot
+    from dmp.integrate import Trajectory
+
+    titles = []
+    real = plot.plt.Axes.set_title
+    monkeypatch.setattr(plot.plt.Axes, "set_title",
+                        lambda ax, text, *a, **k: (titles.append(text), real(ax, text, *a,
+                                                                            **k))[1])
+    t = np.linspace(0, 1, 11)
+    y = np.column_stack([t, t**2, t**3])
+    traj = Trajectory(t, y, y, y, False, dims=("x", "y", "z"))
+    plot.save_plot(traj, tmp_path / "p.png", title="plan")
+    assert any("projection on x, y" in s for s in titles)
