@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import math
 import signal
+import sys
 import threading
 import time
 
@@ -55,8 +56,16 @@ def within(seconds: float | None):
         def _expire(signum, frame):
             raise TimeExpired(f"the time budget of {seconds:g} s is spent")
 
+        def _unraisable(info, previous=sys.unraisablehook):
+            # an alarm that lands in a callback (an import lock's, a __del__) is swallowed
+            # by Python, which would print a traceback: say nothing, the alarm repeats
+            if not isinstance(info.exc_value, TimeExpired):
+                previous(info)
+
         old = signal.signal(signal.SIGALRM, _expire)
-        signal.setitimer(signal.ITIMER_REAL, seconds)
+        old_hook, sys.unraisablehook = sys.unraisablehook, _unraisable
+        # repeating: if one raise is swallowed, the next lands in ordinary code
+        signal.setitimer(signal.ITIMER_REAL, seconds, 0.25)
     try:
         yield
     finally:
@@ -64,3 +73,4 @@ def within(seconds: float | None):
         if use_alarm:
             signal.setitimer(signal.ITIMER_REAL, 0)
             signal.signal(signal.SIGALRM, old)
+            sys.unraisablehook = old_hook
