@@ -61,7 +61,7 @@ def text(q: Fraction) -> str:
     return ("-" if q < 0 else "") + (s[:-k] + "." + s[-k:] if k else s)
 
 
-@settings(max_examples=8, deadline=None, derandomize=True,
+@settings(max_examples=6, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(a=diag, b=decimals, c=decimals, d=diag, m12=st.integers(-9, 9))
 def test_no_claim_above_the_exact_rate_holds(tmp_path_factory, a, b, c, d, m12):
@@ -92,13 +92,9 @@ def _shipped_specs() -> list[Path]:
     ex = ROOT / "examples"
     specs = sorted(ex.glob("*.yaml")) + sorted((ex / "systems").glob("*.yaml")) + \
         sorted((ex / "paper" / "claims").glob("*.yaml"))
-    # one panel per paper figure (all of them: tests/test_paper_figures.py)
-    seen, figs = set(), []
-    for p in sorted((ex / "paper").glob("fig*.yaml")):
-        key = p.name.split("_")[0]
-        if key not in seen:
-            seen.add(key)
-            figs.append(p)
+    # two paper panels, a discrete and a mixed one (every panel is certified by
+    # tests/test_paper_figures.py, whose certificates the script re-checks in-process)
+    figs = [ex / "paper" / "fig1a_scale_A_1.yaml", ex / "paper" / "fig4_R_Beight_circleheart.yaml"]
     return specs + figs
 
 

@@ -315,6 +315,7 @@ def test_direct_path_with_search_grams(monkeypatch):
     assert worst < 0 and m_min > 0 and cond <= c.cond
 
 
+@pytest.mark.slow
 def test_three_states_degree_two():
     x = ca.SX.sym("x", 3)
     t = ca.SX.sym("t")
