@@ -41,6 +41,8 @@ RULES = {
     "constant-lmi": "constant metric from an LMI, re-checked exactly (rationals) and by "
                     "interval arithmetic",
     "exact:linear-scalar": "scalar linear system: constant Jacobian, exact rate",
+    "exact:scaled-metric": "the metric of an earlier search for these gains (the Jacobian "
+                           "scales with 1/tau), its rate decided exactly on this tau's graph",
     "exact:polar-radius": "oscillator in polar coordinates: the angle a clock, the radius "
                           "contracting at 3 r_in^2 - gamma^2, exact",
     "given-metric": "given metric checked by interval arithmetic over the region",

@@ -145,7 +145,7 @@ def metric_problem(system: System, region: Box, metric: ca.SX, prop: str,
     if why is not None:
         return why
     if not system.is_autonomous and t_range is None:
-        return "the vector field depends on t: give t_range"
+        return "the vector field depends on t: give t_range (region.time in a spec)"
     if prop == "transverse_contraction" and not (
             system.is_autonomous and not ca.depends_on(metric, system.t)):
         return "transverse contraction needs an autonomous system and a time-invariant metric"

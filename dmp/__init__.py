@@ -1,7 +1,7 @@
 """Discrete and rhythmic Dynamic Movement Primitives built as CasADi systems.
 
 Paper: "Combining Movement Primitives with Contraction Theory" (Nah, Lachner,
-Hogan, Slotine; arXiv 2501.09198), Sections III-V. See docs/dmp.md for the
+Hogan, Slotine; arXiv 2501.09198), Sections III-IV. See docs/dmp.md for the
 equations and the places where we chose a reading of the paper.
 """
 

@@ -1,4 +1,4 @@
-"""Turn a combination tree into one `contraction.System` (paper Sec. V-A).
+"""Turn a combination tree into one `contraction.System` (paper Sec. IV-A, IV-B).
 
 State layout (named slices, dmpbbo-style):
     y (n)   position of the shared transformation system

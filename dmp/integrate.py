@@ -1,4 +1,4 @@
-"""Fixed-step RK4 rollouts of a composed system, compiled to C (paper Sec. V)."""
+"""Fixed-step RK4 rollouts of a composed system, compiled to C (paper Sec. III-E)."""
 
 from __future__ import annotations
 

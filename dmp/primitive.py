@@ -1,6 +1,6 @@
 """A learned movement primitive and its input to the shared transformation system.
 
-Following the paper (Sec. V-A), every primitive contributes an input
+Following the paper (Sec. IV-A), every primitive contributes an input
 ``p = F(phase) + alpha_z beta_z g`` to ONE transformation system with zero goal,
 ``tau dz = -alpha_z beta_z y - alpha_z z + p``. This is what makes parallel and
 sequential combinations simple sums of inputs on a single contracting system.

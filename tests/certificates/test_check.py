@@ -65,15 +65,17 @@ def test_valid_certificates(dmp_cert, general_cert, capsys):
         assert main(["check", str(d / "cert.json")]) == 0
 
 
-def test_checker_imports_no_solver_or_search_code():
+def test_checker_imports_no_solver_or_search_code(dmp_cert, general_cert):
+    """Not at import, and not while it re-proves a DMP and an ODE certificate."""
     code = ("import sys, certificates.check as c; "
-            f"c.check_file(r'{ROOT}/tests/certificates/_none.json') if False else None; "
+            f"v = [c.check_file(r'{dmp_cert / 'cert.json'}').status, "
+            f"c.check_file(r'{general_cert / 'cert.json'}').status]; "
             "bad = [m for m in sys.modules if m.split('.')[0] == 'cvxpy' or m in "
             "('contraction.prove', 'contraction.lmi', 'contraction.verify', "
-            "'contraction.given_metric', 'contraction.sos', 'dmp.certify')]; print(bad)")
+            "'contraction.given_metric', 'contraction.sos', 'dmp.certify')]; print(v, bad)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT, check=True).stdout.strip()
-    assert out == "[]"
+    assert out == "['valid', 'valid'] []"
 
 
 def _set_metric_entry(doc):
