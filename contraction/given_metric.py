@@ -18,6 +18,41 @@ from contraction.system import System
 from contraction.wellposed import field_problem, metric_problem
 
 
+def not_positive_definite(system: System, metric: ca.SX, points) -> tuple | None:
+    """Rigorous: a point where `metric` is not positive definite, found among `points`
+    (rows: state, then time), with an upper bound < 0 of ``v^T M v`` for the float
+    eigenvector v of its smallest eigenvalue; or None."""
+    from contraction.as_written import lift
+    from contraction.interval_graph import IntervalFunction, box_args
+    from contraction.intervals import iadd, imul, point
+
+    n = system.n
+    box_in = [system.x] + ([system.t] if not system.is_autonomous else [])
+    num = ca.Function("M", box_in, [system.numeric(metric)])
+    best = None
+    for p in points:
+        try:
+            m = np.array(num(*([p[:n]] + ([p[n]] if len(box_in) > 1 else []))), float)
+            w, v = np.linalg.eigh((m + m.T) / 2)
+        except (np.linalg.LinAlgError, ValueError, RuntimeError):
+            continue
+        if np.all(np.isfinite(w)) and w[0] < 0 and (best is None or w[0] < best[0]):
+            best = (w[0], np.asarray(p, float), v[:, 0])
+    if best is None:
+        return None
+    _, where, vec = best
+    lifted = lift(system, metric)
+    fn = IntervalFunction(lifted.exprs[0], box_in + [lifted.p])
+    enc = fn(box_args(where, where) + lifted.interval_args())
+    total = (point(0.0)[0], point(0.0)[1])
+    for i in range(n):
+        for j in range(n):
+            total = iadd(total, imul(imul(point(vec[i]), point(vec[j])), enc[i][j]))
+    if not total[1] < 0:
+        return None
+    return where, float(total[1])
+
+
 def exact_claim(rate) -> Fraction:
     """A claimed rate as an exact rational, never rounded (a claim 1e-13 above the truth
     is a false claim, not a true one). A float is its exact binary value."""
@@ -74,13 +109,26 @@ def check_metric(system: System, region: Box, metric: ca.SX, property: str = "co
     if property == "transverse_contraction":
         no_eq, detail = prove_no_equilibrium(system, region, t_range=t_range)
         checks.append(("no equilibrium: " if no_eq else "equilibrium NOT excluded: ") + detail)
+    # independent dense sampling: evidence and refutation
+    lo, hi = extended_box(system, region, t_range)
+    pts = sample_points(lo, hi, n_random=n_samples, seed=7, grid=0)
+    corners = [np.where([(k >> i) & 1 for i in range(lo.size)], hi, lo)
+               for k in range(2 ** min(lo.size, 6))]
+    found = not_positive_definite(system, metric, [*corners, *pts])
+    if found is not None:  # not a metric there at all: the claim, if any, is false
+        where, value = found
+        checks.append("the metric's failure to be positive definite proven at a point "
+                      "(interval arithmetic)")
+        return Certificate(status=REFUTED, claim_holds=None if claim is None else False,
+                           reason=f"the metric is not positive definite at the point "
+                                  f"{np.round(where, 6).tolist()} (v^T M v <= {value:.4g} "
+                                  "< 0 there, proven with intervals)", checks=checks,
+                           worst_point=[float(c) for c in where],
+                           timings={"total": time.perf_counter() - t0}, **base)
     res, ev = certify_fixed_metric(system, region, metric, property, t_range=t_range, tol=tol,
                                    budget=budget, progress=progress)
     checks.append(f"interval proof (arb) of the {property} condition and of M > 0 on "
                   f"{res.n_cells} cells ({res.n_evals} cell evaluations)")
-    # independent dense sampling: evidence and refutation
-    lo, hi = extended_box(system, region, t_range)
-    pts = sample_points(lo, hi, n_random=n_samples, seed=7, grid=0)
     rates = np.array([ev.sampled(p) for p in pts])
     k = int(np.argmin(rates))
     sampled, worst = float(rates[k]), pts[k]
