@@ -127,7 +127,14 @@ def _spec_path(doc, cert_path: Path, spec) -> Path:
 def check_file(cert_path, spec=None) -> Verdict:
     """Check a certificate file (and, optionally, against a given spec file)."""
     cert_path = Path(cert_path)
-    doc = load_certificate(cert_path)
+    return check_document(load_certificate(cert_path), cert_path, spec)
+
+
+def check_document(doc: dict, cert_path, spec=None) -> Verdict:
+    """Check a loaded certificate; `cert_path` is where it lives (or would), for finding
+    its spec when `spec` is not given. `cdmp verify` runs this on what it is about to
+    write, so that what it calls certified is what `cdmp check` accepts."""
+    cert_path = Path(cert_path)
     v = Verdict(VALID)
     try:
         if not sealed(doc):
@@ -532,9 +539,23 @@ def _check_general(doc, spec_path: Path, v: Verdict) -> None:
     if exact is True:
         v.checks.append(f"rate {float(rate):.6g} re-proven exactly (constant J and M)")
         return
-    res, _ = certify_fixed_metric(sysm, region, M, prop, t_range=problem.t_range,
-                                  budget=problem.budget or 4096, target=float(rate))
-    if res.bound is None or res.bound < rate:
+    import casadi as ca
+
+    if isinstance(M, ca.SX):
+        M = (M + M.T) / 2  # the symmetric part, as the verifier proves it
+    # Bisection is a search for a cell partition: aim at the stored rate first; then the
+    # verifier's own run (no target: the same deterministic computation for a given
+    # metric); then a larger budget. Each attempt is a rigorous proof on its own.
+    budget = problem.budget or 4096
+    best = None
+    for kw in ({"budget": budget, "target": float(rate)}, {"budget": budget},
+               {"budget": 4 * budget, "target": float(rate)}):
+        res, _ = certify_fixed_metric(sysm, region, M, prop, t_range=problem.t_range, **kw)
+        if res.bound is not None and (best is None or res.bound > best):
+            best = res.bound
+        if best is not None and best >= rate:
+            break
+    if best is None or best < rate:
         raise _Invalid(f"stored rate {float(rate):.6g} does not re-prove on the region "
-                       f"(bound {None if res.bound is None else float(res.bound)})")
+                       f"(bound {None if best is None else float(best)})")
     v.checks.append(f"rate {float(rate):.6g} re-proven by intervals on {res.n_cells} cells")

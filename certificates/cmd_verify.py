@@ -28,6 +28,7 @@ from certificates.output import (
     want_progress,
 )
 from certificates.promise import promise_text
+from certificates.selfcheck import independently_checked
 from certificates.validate import load_mapping
 from contraction.exact import rate_text
 
@@ -223,11 +224,9 @@ def verify_general(problem, args, spec_sha256: str | None = None) -> int:
                 "spec": problem.source, "spec_sha256": spec_sha256,
                 "system_hash": problem.system.hash(), "binding": binding,
                 "binding_hash": binding_hash(binding)})
+    doc = independently_checked(jsonable(doc), problem.source, args.output, summary)
     if args.output:
-        from certificates.binding import seal
-
-        write_text_atomic(args.output, json.dumps(seal(jsonable(doc)), indent=2, allow_nan=False)
-                          + "\n")
+        write_text_atomic(args.output, json.dumps(doc, indent=2, allow_nan=False) + "\n")
     if args.report:
         from certificates.report import write_verify_report
 

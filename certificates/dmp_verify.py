@@ -8,7 +8,7 @@ from fractions import Fraction
 from pathlib import Path
 
 from certificates.atomic import write_text_atomic
-from certificates.binding import binding_hash, dmp_binding, seal
+from certificates.binding import binding_hash, dmp_binding
 from certificates.output import (
     FORMAT,
     FORMAT_VERSION,
@@ -18,6 +18,7 @@ from certificates.output import (
     want_progress,
 )
 from certificates.promise import promise_text
+from certificates.selfcheck import independently_checked
 from certificates.spec import cross_check_budget, load_dmp_spec, options_from_spec
 from dmp.certify import certify
 from dmp.compose import build
@@ -74,17 +75,19 @@ def verify_dmp_spec(path: Path, args) -> int:
                 "spec": spec.source, "spec_sha256": file_sha256(path),
                 "system_hash": summary.get("system_hash"), "binding": binding,
                 "binding_hash": binding_hash(binding)})
+    doc = independently_checked(jsonable(_strip(doc)), str(path), args.output, summary)
+    cert_ok = doc["status"] == "certified"
     if args.output:
-        write_text_atomic(args.output, json.dumps(seal(jsonable(_strip(doc))), indent=1) + "\n")
+        write_text_atomic(args.output, json.dumps(doc, indent=1) + "\n")
     if args.report:
         from certificates.report import write_verify_report
 
-        write_verify_report(jsonable(_strip(doc)), args)
+        write_verify_report(doc, args)
     if args.json:
         print(json.dumps(jsonable(summary), indent=2, allow_nan=False))
     else:
         print(_headline(summary))
-        if cert.certified:
+        if cert_ok:
             print("  promise: " + promise_text(cert.property, float(cert.rate), cert.cond,
                                                dmp=True))
         _print_tree(summary["tree"], "  ")

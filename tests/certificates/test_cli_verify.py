@@ -67,7 +67,18 @@ class FakeVerify:
 def fake(monkeypatch):
     f = FakeVerify()
     monkeypatch.setattr(contraction, "verify", f, raising=False)
+    without_selfcheck(monkeypatch)
     return f
+
+
+def without_selfcheck(monkeypatch):
+    """The fake's certificates are made up, so the independent checker (which verify runs on
+    what it calls certified) would rightly reject them; the tests using it are the plumbing."""
+    from certificates import cmd_verify
+    from certificates.binding import seal
+
+    monkeypatch.setattr(cmd_verify, "independently_checked",
+                        lambda doc, spec, output, summary: seal(doc))
 
 
 def write(tmp_path, spec, name="spec.yaml"):
@@ -175,6 +186,7 @@ def test_option_the_verifier_does_not_take_is_a_warning(main, capsys, monkeypatc
         return FakeVerify()(system, region, property, metric=metric, rate=rate)
 
     monkeypatch.setattr(contraction, "verify", narrow_verify, raising=False)
+    without_selfcheck(monkeypatch)
     spec = linear()
     spec["options"] = {"degree": 2, "budget": 7}
     code, s, err = run_json(main, capsys, write(tmp_path, spec))
@@ -385,3 +397,23 @@ def test_real_certificate_file_is_complete_json(main, capsys, tmp_path):
     assert doc["system_hash"] == load_general_spec(EXAMPLES / "van_der_pol.yaml").system.hash()
     assert Fraction(doc["rate"]["exact"]) > 0
     capsys.readouterr()
+
+
+def test_verify_calls_certified_only_what_the_checker_re_proves(main, capsys, monkeypatch,
+                                                                tmp_path):
+    """A search that says "certified" for an expanding system (here a lying stand-in) is not
+    believed: verify runs the independent checker first, and writes "not certified"."""
+    from certificates.check import check_file
+
+    monkeypatch.setattr(contraction, "verify", FakeVerify(), raising=False)
+    out = tmp_path / "c.json"
+    code = main(["verify", str(write(tmp_path, linear(unstable=True))), "-o", str(out),
+                 "--json"])
+    captured = capsys.readouterr()
+    s = json.loads(captured.out)
+    assert code == 1 and s["status"] == "not certified" and s["ok"] is False
+    assert "independent checker" in s["reason"]
+    assert "does not accept the search's certificate" in captured.err
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "not certified"
+    assert check_file(out).status == "not certified"

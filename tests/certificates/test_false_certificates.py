@@ -639,8 +639,15 @@ def test_a_poisoned_proof_cache_never_reaches_check(tmp_path, monkeypatch):
     certify._coupling.cache_clear()
     code, doc = verify(p)
     certify._coupling.cache_clear()
-    assert code == 0 and Fraction(doc["rate"]["exact"]) == 1  # the search believed it
+    # The search believed the poisoned bound; the checker verify runs before it calls
+    # anything certified did not, so nothing false is written.
+    assert code == 1 and doc["status"] == "not certified"
+    assert "independent checker" in doc["reason"]
     v = check_file(p.with_suffix(".cert.json"))
-    assert v.status == "invalid"
+    assert v.status == "not certified" and not v.ok
+    doc = json.loads(p.with_suffix(".cert.json").read_text())
+    forged = seal({**doc, "status": "certified", "reason": None})
+    p.with_suffix(".cert.json").write_text(json.dumps(forged))
+    assert check_file(p.with_suffix(".cert.json")).status == "invalid"
     p.with_suffix(".cert.json").unlink()  # the session's re-check would flag it, rightly
     assert cache.code_version("dmp.coupling") != cache.code_version("dmp.basis")
