@@ -82,32 +82,53 @@ def _tag(v: float) -> str:
     return f"{v:g}".replace(".", "p").replace("-", "m")
 
 
+# Fig. 1's values, as its caption gives them
+FIG1_SCALES = [0.1, 0.2, 0.3, 0.5, 0.8, 1.0, 1.5, 2.0]
+FIG1_ROTATIONS = [0, 60, 120, 180, 240, 300]
+FIG1_TIME_SCALES = [0.5, 1.0, 2.0]
+FIG1_SNAPSHOTS = [0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0]  # times tau_d (A) or T (heart)
+
+
 def _modulation_panels(name: str, color: str, letter: bool) -> list[Panel]:
-    """Fig. 1: spatial scale, rotation and time scale of one primitive."""
-    fig, sub = "fig1", ("abc" if letter else "def")
+    """Fig. 1: one primitive alone, then its spatial scales, rotations and time scales.
+
+    A-D for the letter A (discrete), E-H for the heart (rhythmic). The "alone" panel is
+    its own spec, the primitive unmodulated (scale 1, rotation 0, time scale 1).
+    """
+    sub = "abcd" if letter else "efgh"
+    unit = 1.0 if letter else PERIOD  # tau_d = 1 s for the letter, T = 2 pi for the heart
+    snaps = tuple(f * unit for f in FIG1_SNAPSHOTS)
+    # alone, scales, rotations: the letter (1 s demo) and its settling, two heart periods;
+    # time scales: the letter stretched by the slowest time scale, and for the heart the
+    # last snapshot, 2 T, by which the slowest (time scale 2) has drawn one whole heart
     t_end = 1.5 if letter else 2 * PERIOD
+    t_slow = 1.5 * max(FIG1_TIME_SCALES) if letter else max(snaps)
     what = "letter A" if letter else "heart"
-    scales = [0.1, 0.5, 1.0, 1.5, 2.0]
-    rots = [0, 60, 120, 180, 240, 300]
-    kscales = [0.5, 1.0, 2.0]
-    snaps = (0.25, 0.5, 1.0) if letter else (PERIOD / 4, PERIOD / 2, PERIOD)
+    # the caption's diamonds mark the discrete goal only; a rhythmic centre is not marked
+    marks = {"goal_marker": letter}
 
     def var(key, mod, v, t):
-        stem = f"{fig}{key}_{name}_{_tag(v)}"
+        stem = f"fig1{key}_{name}_{_tag(v)}"
         return Variant(stem, v, _spec({"primitive": name, **mod}, [name], t),
-                       f"Fig. 1: {what}, {key.split('_')[1]} {v:g}")
+                       f"Fig. 1{key[0].upper()}: {what}, {key.split('_')[1]} {v:g}")
 
+    alone = Variant(f"fig1{sub[0]}_{name}", None, _spec({"primitive": name}, [name], t_end),
+                    f"Fig. 1{sub[0].upper()}: {what} alone (scale 1, rotation 0, time scale 1)")
     return [
-        Panel(f"{fig}{sub[0]}", f"{what}: spatial scale 0.1 ... 2.0", "variants",
-              [var(f"{sub[0]}_scale", {"scale": s}, s, t_end) for s in scales], [0.5, 2.0],
-              color, extra={"legend": "scale"}),
-        Panel(f"{fig}{sub[1]}", f"{what}: rotation 0, 60, ..., 300 deg", "variants",
-              [var(f"{sub[1]}_rotation", {"rotation_deg": r}, r, t_end) for r in rots],
-              [0, 180], color, extra={"legend": "rotation [deg]"}),
-        Panel(f"{fig}{sub[2]}", f"{what}: time scale 0.5, 1, 2", "snapshots",
-              [var(f"{sub[2]}_timescale", {"time_scale": k}, k, max(snaps) * max(kscales))
-               for k in kscales],
-              kscales, color, snapshots=snaps),
+        Panel(f"fig1{sub[0]}", f"{what}", "single", [alone], [None], color, extra=marks),
+        Panel(f"fig1{sub[1]}", f"{what}: spatial scale 0.1 ... 2.0", "variants",
+              [var(f"{sub[1]}_scale", {"scale": s}, s, t_end) for s in FIG1_SCALES],
+              [0.5, 2.0], color, extra={"legend": "scale", **marks}),
+        Panel(f"fig1{sub[2]}", f"{what}: rotation 0, 60, ..., 300 deg", "variants",
+              [var(f"{sub[2]}_rotation", {"rotation_deg": r}, r, t_end)
+               for r in FIG1_ROTATIONS],
+              [0, 180], color, extra={"legend": "rotation [deg]", **marks}),
+        Panel(f"fig1{sub[3]}", f"{what}: time scale 0.5, 1, 2 "
+              + (r"($\tau_d$ = 1 s)" if letter else r"($T = 2\pi$ s)"), "snapshots",
+              [var(f"{sub[3]}_timescale", {"time_scale": k}, k, t_slow)
+               for k in FIG1_TIME_SCALES],
+              FIG1_TIME_SCALES, color, snapshots=snaps,
+              extra={"unit": r"$\tau_d$" if letter else "$T$", "unit_s": unit, **marks}),
     ]
 
 
@@ -275,9 +296,10 @@ def _shades(color: str, n: int):
     return [tuple(np.r_[1 - (1 - base[:3]) * f, 1.0]) for f in np.linspace(0.35, 1.0, n)]
 
 
-def _markers(ax, y, goal, color, ms=7):
+def _markers(ax, y, goal, color, ms=7, goal_marker=True):
     ax.plot(*y[0, :2], "o", color=color, mec="k", ms=ms, zorder=5)
-    ax.plot(*goal[:2], "D", color=color, mec="k", ms=ms, zorder=5)
+    if goal_marker:
+        ax.plot(*goal[:2], "D", color=color, mec="k", ms=ms, zorder=5)
 
 
 def _finish(ax, title):
@@ -291,6 +313,9 @@ def _finish(ax, title):
 def plot_panel(panel: Panel, results: list[Result], path: Path, reference=None):
     """One PNG per panel: starts as circles, goals (centres) as diamonds, equal axes.
 
+    A panel with `extra["goal_marker"]` false marks no goal (Fig. 1's heart: the caption's
+    diamonds mark the discrete goal only).
+
     `reference`: results of another panel drawn in grey underneath (Fig. 4 over Fig. 3B).
     """
     import matplotlib
@@ -302,21 +327,37 @@ def plot_panel(panel: Panel, results: list[Result], path: Path, reference=None):
 
     from dmp.io import atomic_path
 
+    goal_marker = panel.extra.get("goal_marker", True)
     if panel.kind == "snapshots":
-        # rows: time scales; columns: snapshot times (the same t in every row)
+        # rows: time scales; columns: snapshot times (the same t in every row), one scale
+        # for all cells so that the rows compare
         nr, nc = len(results), len(panel.snapshots)
-        fig, axes = plt.subplots(nr, nc, figsize=(3.6 * nc, 3.4 * nr), squeeze=False)
-        for row, r, c in zip(axes, results, _shades(panel.color, nr), strict=True):
+        fig, axes = plt.subplots(nr, nc, figsize=(2.2 * nc + 0.6, 2.3 * nr + 0.5),
+                                 squeeze=False, sharex=True, sharey=True)
+        unit, unit_s = panel.extra.get("unit", "s"), panel.extra.get("unit_s", 1.0)
+        for i, (row, r, c) in enumerate(zip(axes, results, _shades(panel.color, nr),
+                                            strict=True)):
             y = r.traj.y
-            for ax, ts in zip(row, panel.snapshots, strict=True):
+            for j, (ax, ts) in enumerate(zip(row, panel.snapshots, strict=True)):
                 upto = r.traj.t <= ts + 1e-9
-                ax.plot(y[:, 0], y[:, 1], color="0.8", lw=1, zorder=1)
-                ax.plot(y[upto, 0], y[upto, 1], color=panel.color, lw=2)
-                ax.plot(*y[0, :2], "o", color=panel.color, mec="k", ms=7, zorder=5)
-                ax.plot(*y[upto][-1, :2], ">", color=c, mec="k", ms=8, zorder=6)
-                _finish(ax, f"time scale {r.variant.value:g}, t = {ts:.3g} s")
-        fig.suptitle(f"{panel.key}: {panel.title}  (grey: whole rollout, "
-                     f"> : position at t)", fontsize=10)
+                ax.plot(y[:, 0], y[:, 1], color="0.82", lw=0.8, zorder=1)
+                ax.plot(y[upto, 0], y[upto, 1], color=panel.color, lw=1.6)
+                ax.plot(*y[0, :2], "o", color=panel.color, mec="k", ms=5, zorder=5)
+                if goal_marker:
+                    ax.plot(*r.goal[:2], "D", color=panel.color, mec="k", ms=5, zorder=5)
+                ax.plot(*y[upto][-1, :2], ">", color=c, mec="k", ms=6, zorder=6)
+                ax.set_aspect("equal", adjustable="box")
+                ax.grid(alpha=0.3)
+                ax.tick_params(labelsize=7)
+                if i == 0:
+                    ax.set_title(f"t = {ts / unit_s:g} {unit}"
+                                 + (f" = {ts:.3g} s" if unit_s != 1 else ""), fontsize=8)
+                if j == 0:
+                    ax.set_ylabel(f"time scale {r.variant.value:g}\ny2", fontsize=8)
+                if i == nr - 1:
+                    ax.set_xlabel("y1", fontsize=8)
+        fig.suptitle(f"{panel.key}: {panel.title}; rows: time scale, columns: t  (grey: "
+                     f"whole rollout, > : position at t)", fontsize=10)
     else:
         fig, ax = plt.subplots(figsize=(6.4, 5.6))
         if panel.kind == "weights":
@@ -332,7 +373,7 @@ def plot_panel(panel: Panel, results: list[Result], path: Path, reference=None):
             for r, c in zip(results, _shades(panel.color, len(results)), strict=True):
                 ax.plot(r.traj.y[:, 0], r.traj.y[:, 1], color=c, lw=1.8,
                         label=f"{r.variant.value:g}")
-                _markers(ax, r.traj.y, r.goal, c, ms=6)
+                _markers(ax, r.traj.y, r.goal, c, ms=6, goal_marker=goal_marker)
             ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
                       title=panel.extra.get("legend"))
         else:
@@ -344,7 +385,7 @@ def plot_panel(panel: Panel, results: list[Result], path: Path, reference=None):
                     label=panel.key if reference else None)
             if reference:
                 ax.legend(fontsize=8, loc="upper left")
-            _markers(ax, r.traj.y, r.goal, panel.color)
+            _markers(ax, r.traj.y, r.goal, panel.color, goal_marker=goal_marker)
         _finish(ax, f"{panel.key}: {panel.title}")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -41,6 +41,39 @@ def test_committed_specs_are_the_generated_ones(rp):
     assert not stale, f"regenerate with --write-specs: {stale}"
 
 
+def test_panels_are_the_papers(rp):
+    """14 panels: Fig. 1 A-H, Fig. 2 a-c, Fig. 3 a-b, Fig. 4."""
+    keys = [p.key for p in rp.panels()]
+    assert keys == [f"fig1{c}" for c in "abcdefgh"] + ["fig2a", "fig2b", "fig2c", "fig3a",
+                                                       "fig3b", "fig4"]
+
+
+def test_fig1_has_the_captions_values(rp):
+    """Fig. 1's caption: eight spatial scales, six rotations, time scales 0.5, 1, 2 drawn at
+    t = [0.25, ..., 2.0] tau_d (letter, tau_d = 1 s) and T (heart, T = 2 pi)."""
+    import math
+
+    by_key = {p.key: p for p in rp.panels()}
+    scales = [0.1, 0.2, 0.3, 0.5, 0.8, 1.0, 1.5, 2.0]
+    snaps = [0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0]
+    for prim, (alone, sc, rot, ts), unit in (("A", "abcd", 1.0), ("heart", "efgh", 2 * math.pi)):
+        (v,) = by_key[f"fig1{alone}"].variants
+        assert v.spec["plan"] == {"primitive": prim}
+        plans = {k: [v.spec["plan"] for v in by_key[f"fig1{k}"].variants] for k in (sc, rot, ts)}
+        assert plans[sc] == [{"primitive": prim, "scale": s} for s in scales]
+        assert plans[rot] == [{"primitive": prim, "rotation_deg": r}
+                              for r in (0, 60, 120, 180, 240, 300)]
+        assert plans[ts] == [{"primitive": prim, "time_scale": k} for k in (0.5, 1.0, 2.0)]
+        panel = by_key[f"fig1{ts}"]
+        assert panel.snapshots == pytest.approx([f * unit for f in snaps])
+        # every time scale is rolled out past the last snapshot
+        assert all(v.spec["rollout"]["t_end"] >= max(panel.snapshots) - 1e-12
+                   for v in panel.variants)
+    # the caption's diamonds mark the discrete goal only
+    assert all(by_key[f"fig1{c}"].extra.get("goal_marker", True) for c in "abcd")
+    assert not any(by_key[f"fig1{c}"].extra["goal_marker"] for c in "efgh")
+
+
 def test_quick_run_certifies_every_panel_and_writes_pngs(rp, quick_run):
     code, out, summary = quick_run
     assert code == 0 and summary["quick"] is True
@@ -55,7 +88,7 @@ def test_quick_run_certifies_every_panel_and_writes_pngs(rp, quick_run):
         assert r["rate"] is not None and r["rate"] > 0
         assert r["property"] in ("contraction", "transverse_contraction")
     rhythmic = {r["panel"] for r in specs if r["property"] == "transverse_contraction"}
-    assert {"fig1d", "fig1e", "fig1f", "fig2b", "fig2c", "fig3b", "fig4"} <= rhythmic
+    assert rhythmic == {"fig1e", "fig1f", "fig1g", "fig1h", "fig2b", "fig2c", "fig3b", "fig4"}
     pngs = {r["panel"]: Path(r["png"]) for r in rows}
     for key, path in pngs.items():
         assert path.parent == out and path.name == f"{key}.png"
