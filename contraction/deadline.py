@@ -40,6 +40,17 @@ def solver_options() -> dict:
     return {} if left is None else {"time_limit": left}
 
 
+def _timed_out(err: BaseException) -> bool:
+    """Whether `err`'s chain of causes holds a TimeExpired."""
+    seen = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, TimeExpired):
+            return True
+        seen.add(id(err))
+        err = err.__cause__ or err.__context__
+    return False
+
+
 @contextlib.contextmanager
 def within(seconds: float | None):
     """Run the block with a budget of `seconds` (None: no budget)."""
@@ -68,6 +79,15 @@ def within(seconds: float | None):
         signal.setitimer(signal.ITIMER_REAL, seconds, 0.25)
     try:
         yield
+    except TimeExpired:
+        raise
+    except BaseException as err:
+        # an alarm raised inside a Python function that C code called (numpy asking
+        # casadi's __array__) comes back as that C code's own error, e.g. SystemError
+        # "returned a result with an exception set", with the TimeExpired as its cause
+        if _timed_out(err):
+            raise TimeExpired(f"the time budget of {seconds:g} s is spent") from err
+        raise
     finally:
         _deadline = None
         if use_alarm:

@@ -69,6 +69,25 @@ def test_timeout_interrupts_python_loops_in_process(tmp_path, capsys):
     assert time.perf_counter() - t0 < 10
 
 
+def test_an_alarm_that_c_code_turns_into_its_own_error_is_still_a_timeout():
+    """numpy calling casadi's __array__ when the alarm lands re-raises it as SystemError
+    (seen in CI): the deadline reads the cause and says TimeExpired, not a crash."""
+    from contraction.deadline import TimeExpired, within
+
+    def wrapped_by_c():
+        try:
+            raise TimeExpired("spent")
+        except TimeExpired as err:
+            raise SystemError("returned a result with an exception set") from err
+
+    with pytest.raises(TimeExpired):
+        with within(60.0):
+            wrapped_by_c()
+    with pytest.raises(SystemError):  # a SystemError of its own stays one
+        with within(60.0):
+            raise SystemError("not a timeout")
+
+
 @pytest.mark.parametrize("bad", ["0", "-1", "nan"])
 def test_a_bad_timeout_is_bad_input(tmp_path, capsys, bad):
     p = tmp_path / "s.yaml"
