@@ -6,10 +6,11 @@ Jacobian structure, and re-proves every stored number with exact rational
 arithmetic or interval (arb) enclosures:
 
 - DMP certificates: the transformation system's metric and rate exactly (its
-  Jacobian is constant); discrete phase rates exactly; oscillator radius rates and
-  the annulus' forward invariance exactly (polar form), and the zero coupling from an
-  oscillator radius symbolically on the rebuilt graph; discrete coupling bounds recomputed by ball
-  arithmetic; each hierarchical node's 2x2 condition and block metric exactly.
+  Jacobian is constant); discrete phase rates exactly; oscillator radius rates (linear
+  in v = 1/r^2) and the annulus' forward invariance exactly (polar form), and the zero
+  coupling from an oscillator radius symbolically on the rebuilt graph; discrete
+  coupling bounds recomputed by ball arithmetic; each hierarchical node's 2x2
+  condition and block metric exactly.
 - General certificates: constant or state-dependent metrics re-proven on the
   stored region by interval bisection (`contraction.rate_cells`), the metric's
   positive definiteness included.
@@ -31,10 +32,10 @@ from functools import lru_cache
 from pathlib import Path
 
 from certificates.binding import binding_hash, dmp_binding, general_binding, sealed
-from certificates.output import FORMAT, FORMAT_VERSION
+from certificates.output import FORMAT, FORMAT_VERSION, jsonable
 from contraction.errors import InputError
 from contraction.exact import eigen_bounds, is_positive_definite, rate_text, to_float
-from dmp.options import annuli
+from dmp.options import annulus_of
 
 VERSION = FORMAT_VERSION
 VALID, INVALID, STALE, NOT_CERTIFIED = "valid", "invalid", "stale", "not certified"
@@ -250,7 +251,7 @@ class _DMPContext:
             phases, couplings = [phase], [coupling]
         else:
             want = ("theorem:parallel_combination" if isinstance(node, Parallel) else
-                    "theorem:sequential_combination")
+                    "theorem:time_varying_parallel_combination")
             if stored.get("method") != want or len(kids) != len(node.nodes):
                 raise _Invalid(f"node {stored.get('method')!r} does not match the plan ({want})")
             factors = ([Fraction(w) for w in node.weights] if isinstance(node, Parallel)
@@ -304,27 +305,25 @@ class _DMPContext:
             if stored.get("region") != region:
                 raise _Invalid(f"discrete phase {label}: region edited (must be s in [0, 1])")
             return ([[Fraction(1)]], rate, False, region)
-        r_in, r_out = (stored.get("region") or {}).get("annulus", [None, None])
-        from dmp.structure import hopf_radial_rate
+        from dmp.structure import OSCILLATOR_METHOD, hopf_radial_rate, oscillator_region
 
-        # the annulus the options give: the first (widest) one that contracts radially;
-        # a narrower one would prove a larger rate on a smaller region than the spec's
-        chosen = next((a for a in annuli(self.opts.annulus, p.gamma)
-                       if hopf_radial_rate(p.gamma, *a)[0] > 0), None)
-        if [r_in, r_out] != chosen:
-            raise _Invalid(f"oscillator annulus {[r_in, r_out]} is not the one the options "
-                           f"give ({chosen})")
-        region = {"annulus": [r_in, r_out], "states": [f"{label}.r"], "clock": f"{label}.theta"}
-        if stored.get("region") != region:
-            raise _Invalid(f"oscillator {label}: region edited")
+        # the annulus is the options' (the spec's), not one the file chose
+        r_in, r_out = annulus_of(self.opts.annulus, p.gamma)
+        if stored.get("region") != jsonable(oscillator_region(label, r_in, r_out)):
+            raise _Invalid(f"oscillator {label}: region is not the options' annulus "
+                           f"{[r_in, r_out]} in the coordinate v = 1/r^2")
+        if stored.get("method") != OSCILLATOR_METHOD:
+            raise _Invalid(f"oscillator {label}: method {stored.get('method')!r}, expected "
+                           f"{OSCILLATOR_METHOD!r}")
         if _fmat(stored.get("metric")) != [[1]]:
-            raise _Invalid(f"oscillator {label}: the radius metric is not 1")
-        # exact: the graph is the Hopf form (structure check), whose radius has Jacobian
-        # gamma^2 - 3 r^2 in polar coordinates
-        want, _ = hopf_radial_rate(p.gamma, r_in, r_out)
+            raise _Invalid(f"oscillator {label}: the metric on v = 1/r^2 is not 1")
+        region = stored["region"]
+        # exact: the graph is the Hopf form (structure check), whose radius in v = 1/r^2
+        # is dv/dt = 2 - 2 gamma^2 v
+        want, why = hopf_radial_rate(p.gamma, r_in, r_out)
         if not 0 < rate <= want:
             raise _Invalid(f"oscillator {label}: rate {float(rate):.6g} is not proven by the "
-                           f"radius (exact 3 r_in^2 - gamma^2 = {float(want):.6g})")
+                           f"radius (exact 2 gamma^2 = {float(want):.6g}; {why[0]})")
         self.n_oscillators += 1
         return ([[Fraction(1)]], rate, True, region)
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from certificates.errors import InputError
 
-FORMAT, FORMAT_VERSION = "cdmp-certificate", 2
+FORMAT, FORMAT_VERSION = "cdmp-certificate", 3
 
 
 def jsonable(v):

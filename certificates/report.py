@@ -29,8 +29,11 @@ PROPERTIES = ("contraction", "transverse_contraction")
 RULES = {
     "theorem:parallel_combination": "parallel combination: f = sum w_i f_i with one common "
                                     "metric, rate sum w_i lambda_i",
-    "theorem:sequential_combination": "sequential combination: f = sum sigma_i(t) f_i, "
-                                      "sigma_i in [0, 1], rate sigma_min min lambda_i",
+    "theorem:time_varying_parallel_combination": "a sequence: parallel combination with "
+                                                 "time-varying weights sigma_i(t) in [0, 1] "
+                                                 "(activations)",
+    "theorem:sequential_combination": "sequential combination (Wang-Slotine): x2' = f(x2) + "
+                                      "u(x1) - u(x2), f - u contracting: x2 -> x1",
     "theorem:hierarchical_combination": "hierarchical combination: driven system and driver, "
                                         "metric diag(M1, c M2)",
     "primitive:hierarchical_combination": "hierarchical combination of the transformation "
@@ -43,8 +46,9 @@ RULES = {
     "exact:linear-scalar": "scalar linear system: constant Jacobian, exact rate",
     "exact:scaled-metric": "the metric of an earlier search for these gains (the Jacobian "
                            "scales with 1/tau), its rate decided exactly on this tau's graph",
-    "exact:polar-radius": "oscillator in polar coordinates: the angle a clock, the radius "
-                          "contracting at 3 r_in^2 - gamma^2, exact",
+    "exact:inverse-square-radius": "oscillator in polar coordinates: the angle a clock, the "
+                                   "radius as v = 1/r^2 linear, contracting at 2 gamma^2, "
+                                   "exact",
     "given-metric": "given metric checked by interval arithmetic over the region",
     "sos": "polynomial metric by sum of squares, identities checked exactly",
 }

@@ -7,8 +7,10 @@ return a certificate whose metric and rate are built explicitly, in exact
 arithmetic, with the preconditions they checked listed in ``checks``. A failed
 precondition gives a "not certified" certificate naming it; nothing is assumed.
 
-The equation numbers of the arXiv version were not at hand when this was written;
-each docstring names the statement (and its section) instead, and derives it.
+Each docstring names the statement (and its section) and derives it. The paper's
+sequential combination of Wang and Slotine (Sec. II-B-3), which couples a second
+system to a first, is `contraction.sequential.sequential_combination`: it needs a
+proof of ``f - u`` itself, not only the parts' certificates.
 """
 
 from __future__ import annotations
@@ -129,9 +131,11 @@ def parallel_combination(children: list[Certificate], weights, region: dict | No
                        extra={"weights": [str(v) for v in w]})
 
 
-def sequential_combination(children: list[Certificate], min_total_activation,
-                           region: dict | None = None) -> Certificate:
-    """Sequential combination: ``f = sum_i sigma_i(t) f_i`` with time-varying weights.
+def time_varying_parallel_combination(children: list[Certificate], min_total_activation,
+                                      region: dict | None = None) -> Certificate:
+    """Parallel combination with time-varying weights: ``f = sum_i sigma_i(t) f_i``
+    (Sec. II-B-1, which allows alpha_i(t) > 0; the paper's Application 2 sequences
+    primitives this way, with activation functions as the weights).
 
     Activations ``sigma_i(t) in [0, 1]`` are bounded (and smooth, so solutions
     exist and are unique); if every ``f_i`` contracts in the same metric M at
@@ -139,7 +143,7 @@ def sequential_combination(children: list[Certificate], min_total_activation,
     every t the sum contracts at rate ``sum_i sigma_i(t) lambda_i >= sigma_min
     min_i lambda_i``. The certificate promises that rate uniformly in t >= 0.
     """
-    method = "theorem:sequential_combination"
+    method = "theorem:time_varying_parallel_combination"
     prop, m0, bad, region = _start(children, method, region)
     if bad:
         return bad

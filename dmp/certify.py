@@ -13,10 +13,10 @@ prove each part once and combine:
   start), Jacobian ``-alpha_s/(tau k)`` for all s and t: rate ``alpha_s/(tau k)``
   exactly, metric 1, on [0, 1] which is forward invariant;
 - rhythmic phase: the Andronov-Hopf oscillator in polar coordinates, its angle a
-  clock (its rate ``1/(tau k)`` depends on no state) and its radius contracting at
-  ``3 r_in^2 - gamma^2`` on an annulus ``[r_in, r_out]``, exactly (transverse
-  contraction: the certificate is stated in the coordinates (y, z, s_j, r_k), for
-  every value of the oscillator angles);
+  clock (its rate ``1/(tau k)`` depends on no state) and its radius, in the coordinate
+  ``v = 1/r^2``, linear and contracting at ``2 gamma^2`` on an annulus ``[r_in, r_out]``,
+  exactly (transverse contraction: the certificate is stated in the coordinates
+  (y, z, s_j, v_k), for every value of the oscillator angles);
 - coupling: a rigorous bound of ``||dF/ds||`` for a discrete phase (`dmp.coupling`),
   times the modulation scale and the weights (parallel) or the activation bound 1
   (sequence: activations lie in [0, 1] for all t); zero for an oscillator, whose
@@ -42,8 +42,15 @@ from dmp import cache
 from dmp.combine import Modulated, Parallel, Sequence, as_node
 from dmp.compose import build, shared_constants, transformation_tau
 from dmp.coupling import discrete_coupling_bound, rotation_norm_bound
-from dmp.options import Options, annuli
-from dmp.structure import hopf_radial_rate, node_region, structure_checks, transformation_1d
+from dmp.options import Options, annulus_of
+from dmp.structure import (
+    OSCILLATOR_METHOD,
+    hopf_radial_rate,
+    node_region,
+    oscillator_region,
+    structure_checks,
+    transformation_1d,
+)
 
 
 def _fraction(v: float) -> Fraction:
@@ -165,34 +172,26 @@ def discrete_phase_certificate(rate: Fraction, label: str) -> Certificate:
                        extra={"label": label})
 
 
-def rhythmic_phase_certificate(gamma: float, label: str, annulus=(0.8, 1.5),
-                               shrink_steps: int = 5) -> Certificate:
+def rhythmic_phase_certificate(gamma: float, label: str, annulus=(0.8, 1.5)) -> Certificate:
     """Transverse contraction of the oscillator: its radius contracts, its angle is a clock.
 
     In polar coordinates (`dmp.structure.hopf_radial_rate`) the angle advances at
-    ``1/(tau k)`` whatever the state, so the directions transverse to the limit cycle
-    are the radius, which contracts with metric 1 at rate ``3 r_in^2 - gamma^2`` on a
-    forward-invariant annulus ``[r_in, r_out]``, exactly. The rate does not depend on
-    the period. We try `annulus` (fractions of gamma) and, if its inner radius is too
-    small (``r_in <= gamma / sqrt(3)``), halve its distance to the cycle up to
-    `shrink_steps` times; the region proven is the one reported.
+    ``1/(tau k)`` whatever the state, so the direction transverse to the limit cycle is
+    the radius. In the coordinate ``v = 1/r^2`` it is linear and contracts with metric 1
+    at ``2 gamma^2``, exactly, the best rate any radial metric proves. The rate depends
+    neither on the period nor on the annulus ``annulus`` (fractions of gamma), which is
+    the region stated and must lie around the cycle.
     """
-    for r_in, r_out in annuli(annulus, gamma, shrink_steps):
-        rate, checks = hopf_radial_rate(gamma, r_in, r_out)
-        if rate > 0:
-            break
-    why = checks[0] if len(checks) == 1 else \
-        f"3 r_in^2 - gamma^2 = {float(rate):.3g} at r_in = {r_in:g}"
-    region = {"annulus": [r_in, r_out], "states": [f"{label}.r"], "clock": f"{label}.theta"}
+    r_in, r_out = annulus_of(annulus, gamma)
+    rate, checks = hopf_radial_rate(gamma, r_in, r_out)
+    region = oscillator_region(label, r_in, r_out)
     if rate <= 0:
         return Certificate(property="transverse_contraction", status=NOT_CERTIFIED,
-                           region=region, method="exact:polar-radius",
-                           reason=f"oscillator {label}: no annulus tried contracts radially "
-                           f"(needs gamma/sqrt(3) < r_in < gamma): {why}")
+                           region=region, method=OSCILLATOR_METHOD,
+                           reason=f"oscillator {label}: {checks[0]}")
     return Certificate(property="transverse_contraction", status=CERTIFIED, rate=rate,
                        metric=[[Fraction(1)]], cond=1.0, region=region,
-                       method="exact:polar-radius", checks=checks,
-                       extra={"label": label})
+                       method=OSCILLATOR_METHOD, checks=checks, extra={"label": label})
 
 
 @lru_cache(maxsize=256)
@@ -283,7 +282,9 @@ def _node(node, trans, tau, opts, counter, tick, rates):
         rule, factors = "theorem:parallel_combination", [Fraction(w) for w in node.weights]
     elif isinstance(node, Sequence):
         # activations are in [0, 1] at every t, whatever the windows and offsets
-        rule, factors = "theorem:sequential_combination", [Fraction(1)] * len(node.nodes)
+        # a sequence is a parallel combination whose weights are the activations sigma_i(t)
+        rule = "theorem:time_varying_parallel_combination"
+        factors = [Fraction(1)] * len(node.nodes)
     else:
         raise TypeError(type(node).__name__)
     kids = [_node(c, trans, tau, opts, counter, tick, rates) for c in node.nodes]

@@ -102,10 +102,10 @@ def build(node, form: str = "rollout") -> DMPSystem:
     form "rollout" is the system that is rolled out and certified by composition.
     form "interval" is the same motion written for a monolithic interval proof
     (`dmp.crosscheck`): features without the max shift, and each oscillator in polar
-    coordinates, its radius r a state (``dr/dt = r (gamma^2 - r^2)``, as in
-    `dmp.structure.hopf_radial_rate`) and its angle the clock ``phi0 + t/(tau k)`` (the
-    forcing depends on the angle only). That system is time-varying when a rhythmic
-    leaf is present.
+    coordinates, its radius a state in the coordinate ``v = 1/r^2``
+    (``dv/dt = 2 - 2 gamma^2 v``, as in `dmp.structure.hopf_radial_rate`) and its angle the
+    clock ``phi0 + t/(tau k)`` (the forcing depends on the angle only). That system is
+    time-varying when a rhythmic leaf is present.
     """
     if form not in ("rollout", "interval"):
         raise ValueError(f"unknown form {form!r}")
@@ -154,8 +154,9 @@ class _Context:
         self.phases.append(sym)
         if polar:
             tau_k = prim.tau * leaf.time_scale
-            self.rates.append(sym * (prim.gamma**2 - sym**2))
-            self.phase0.append(np.array([prim.gamma]))
+            # the radius as v = 1/r^2, where it is linear (`dmp.structure.hopf_radial_rate`)
+            self.rates.append(2.0 - 2.0 * prim.gamma**2 * sym)
+            self.phase0.append(np.array([1.0 / prim.gamma**2]))
             feature_at = math.atan2(x0[1], x0[0]) + self.t / tau_k
         else:
             self.rates.append(prim.phase_rate(sym, leaf.time_scale, started=started))
@@ -167,7 +168,7 @@ class _Context:
                 feature_at = ca.SX.sym(f"unit{len(self.leaves)}", 2)
                 self.angle_reads.append((label, feature_at, unit_vector(sym[0], sym[1])))
         sl = slice(self.next, self.next + k)
-        suffix = ["r"] if polar else ["s"] if k == 1 else ["x1", "x2"]
+        suffix = ["v"] if polar else ["s"] if k == 1 else ["x1", "x2"]
         self.names.extend(f"{label}.{sfx}" for sfx in suffix)
         self.blocks[label] = sl
         self.leaves.append((label, leaf, sl, start))

@@ -8,13 +8,14 @@ it is not part of any certificate.
 
 The system proven is `dmp.compose.build(node, form="interval")`: the same dynamics as
 the rolled-out graph, written for intervals (features without the max shift; each
-oscillator in polar coordinates, its radius a state and its angle a clock). What the
-proof covers:
+oscillator in polar coordinates, its radius a state in the coordinate v = 1/r^2 and its
+angle a clock). What the proof covers:
 
 - (y, z): everything. The Jacobian does not depend on (y, z) (checked symbolically),
   so a proof on the slice (y, z) = 0 holds at every (y, z).
 - discrete phases: s in [0, 1] (forward invariant).
-- oscillator radii: the annulus the composition proved (or the default one).
+- oscillator radii: the annulus the composition proved (or the default one), as a box
+  of v = 1/r^2.
 - time: t in [0, t_end + P], with t_end the last window edge or delayed start and P
   the common oscillator period (0 without oscillators). Past t_end every activation
   and start switch is constant (windows are clamped smoothsteps), and the angle
@@ -25,16 +26,14 @@ phase pairs on that relation (the ones the motion visits), not the whole torus t
 composition's certificate covers. Oscillators of different periods are not supported.
 
 Agreement means, all of: the composition's own block metric proves the composed rate
-on the whole system (re-proven here by intervals, without the theorems, to within
-half of `rel_tol`: a rate that is exactly the infimum over the region, like an oscillator's
-radius rate ``3 r_in^2 - gamma^2`` at the annulus' edge, is approached by intervals
-from below and never reached); the general verifier, searching its own metric, proves
-contraction of the whole system; and the composed rate is at most the sampled spectral
-bound ``min_x -max Re eig J(x)`` of the interval form, which no constant metric of that
-system can beat.
+on the whole system (re-proven here by intervals, without the theorems, to within half
+of `rel_tol`: intervals approach a rate that is an infimum over the region from below);
+the general verifier, searching its own metric, proves contraction of the whole system;
+and the composed rate is at most the sampled spectral bound ``min_x -max Re eig J(x)``
+of the interval form, which no constant metric of that system can beat.
 
 The composition's certificate is stated in these same coordinates (an oscillator's
-phase state is its radius, its angle a clock), so its metric applies unchanged. What
+phase state is v = 1/r^2, its angle a clock), so its metric applies unchanged. What
 the cross-check cannot test for oscillators is the zero coupling itself: it is built
 into the interval form (the forcing reads the clock). `dmp.certify` and the checker
 check it on the rolled-out graph (`dmp.structure.structure_checks`: the forcing reads
@@ -61,7 +60,8 @@ from contraction.fixed_metric import certify_fixed_metric
 from contraction.region import Box
 from dmp.combine import Modulated, Sequence
 from dmp.compose import build
-from dmp.options import Options
+from dmp.options import Options, annulus_of
+from dmp.structure import radius_coordinate
 
 
 @dataclass
@@ -126,7 +126,8 @@ def switch_times(node, start: float = 0.0) -> list[float]:
 
 
 def _region(dsys, composed: Certificate, opts: Options):
-    """Box over the interval-form states: (y, z) = 0, s in [0, 1], r in its annulus."""
+    """Box over the interval-form states: (y, z) = 0, s in [0, 1], v = 1/r^2 over the
+    radius' annulus."""
     n2 = 2 * dsys.n_dims
     lo, hi = [0.0] * n2, [0.0] * n2
     annuli = [p.get("annulus") for p in (composed.region or {}).get("phases", [])
@@ -138,10 +139,11 @@ def _region(dsys, composed: Certificate, opts: Options):
             lo.append(0.0)
             hi.append(1.0)
         else:
-            a = annuli[k] if k < len(annuli) else [f * p.gamma for f in opts.annulus]
+            a = annuli[k] if k < len(annuli) else annulus_of(opts.annulus, p.gamma)
             k += 1
-            lo.append(float(a[0]))
-            hi.append(float(a[1]))
+            v_lo, v_hi = radius_coordinate(*a)
+            lo.append(v_lo)
+            hi.append(v_hi)
     return Box(tuple(lo), tuple(hi))
 
 

@@ -23,12 +23,7 @@ class Options:
     coupling_cells: int = 500
 
 
-def annuli(annulus, gamma: float, steps: int = 5) -> list[list[float]]:
-    """The oscillator annuli to try, in order: `annulus` (fractions of gamma), then
-    halving its distance to the limit cycle `steps` times."""
+def annulus_of(annulus, gamma: float) -> list[float]:
+    """The oscillator annulus ``[r_in, r_out]`` of `annulus` (fractions of gamma)."""
     a_in, a_out = annulus
-    out = []
-    for _ in range(steps + 1):
-        out.append([a_in * gamma, a_out * gamma])
-        a_in, a_out = 1 - (1 - a_in) / 2, 1 + (a_out - 1) / 2
-    return out
+    return [a_in * gamma, a_out * gamma]

@@ -158,24 +158,51 @@ def hopf_radial_rate(gamma: float, r_in: float, r_out: float) -> tuple[Fraction,
     """Exact contraction rate of the oscillator's radius on ``[r_in, r_out]``, and why.
 
     In polar coordinates the Andronov-Hopf form of `dmp.canonical.hopf_rate` is
-    ``dr/dt = r (g - r^2)``, ``dtheta/dt = 1/(tau k)`` with ``g`` the float
-    ``gamma**2`` the graph uses. The angle's rate depends on no state, so the angle is
-    a clock and the radius a scalar system with Jacobian ``g - 3 r^2``: it contracts
-    with metric 1 at rate ``min (3 r^2 - g) = 3 r_in^2 - g`` (r_in >= 0), exactly. The
-    annulus is forward invariant when ``r_in^2 < g < r_out^2`` (dr/dt > 0 at r_in, < 0 at
-    r_out). Returns (rate, checks); the rate is <= 0 when no contraction is proven.
+    ``dr/dt = r (g - r^2)``, ``dtheta/dt = 1/(tau k)`` with ``g`` the float ``gamma**2``
+    the graph uses. The angle's rate depends on no state, so the angle is a clock. The
+    radius is written in the coordinate ``v = 1/r^2`` (the Bernoulli substitution), in
+    which it is linear: ``dv/dt = -2 r^-3 dr/dt = 2 - 2 g v``, Jacobian ``-2 g`` for every
+    r > 0. With metric 1 on v (the metric ``4 r^-6`` on r) it contracts at ``2 g``,
+    exactly and on any annulus; no radial metric does better, since at the cycle r = gamma
+    the flow vanishes and every metric's rate is ``-(g - 3 gamma^2) = 2 g`` there
+    (docs/certify.md, "Oscillators"). The annulus is the region stated; it is forward
+    invariant when ``0 < r_in^2 < g < r_out^2`` (dr/dt > 0 at r_in, < 0 at r_out).
+    Returns (rate, checks); the rate is 0 when the annulus is not one around the cycle.
     """
     g = Fraction(float(gamma) ** 2)
     lo, hi = Fraction(float(r_in)), Fraction(float(r_out))
-    if not (0 <= lo and lo * lo < g < hi * hi):
+    if not (0 < lo and lo * lo < g < hi * hi):
         return Fraction(0), [f"annulus [{r_in:g}, {r_out:g}] does not contain the limit "
-                             f"cycle r = {gamma:g} strictly inside"]
-    rate = 3 * lo * lo - g
+                             f"cycle r = {gamma:g} strictly inside, with r_in > 0"]
+    rate = 2 * g
     return rate, ["polar form: dr/dt = r (gamma^2 - r^2), dtheta/dt = 1/(tau k) (the angle "
                   "is a clock: its rate depends on no state)",
-                  f"radius Jacobian gamma^2 - 3 r^2 <= -(3 r_in^2 - gamma^2) = "
-                  f"-{float(rate):.6g} on [{r_in:g}, {r_out:g}], exact (rationals)",
-                  "annulus forward invariant: r_in^2 < gamma^2 < r_out^2, exact"]
+                  "radius coordinate v = 1/r^2: dv/dt = 2 - 2 gamma^2 v, Jacobian "
+                  f"-2 gamma^2 = -{float(rate):.6g} for every r > 0, exact (rationals)",
+                  "annulus forward invariant: 0 < r_in^2 < gamma^2 < r_out^2, exact"]
+
+
+def radius_coordinate(r_in: float, r_out: float) -> list[float]:
+    """The box of ``v = 1/r^2`` over the annulus ``[r_in, r_out]``, rounded outward."""
+    import math
+
+    lo, hi = 1 / Fraction(float(r_out)) ** 2, 1 / Fraction(float(r_in)) ** 2
+    a, b = float(lo), float(hi)  # nearest; then step outward if rounding went inward
+    if Fraction(a) > lo:
+        a = math.nextafter(a, 0.0)
+    if Fraction(b) < hi:
+        b = math.nextafter(b, math.inf)
+    return [a, b]
+
+
+OSCILLATOR_METHOD = "exact:inverse-square-radius"
+
+
+def oscillator_region(label: str, r_in: float, r_out: float) -> dict:
+    """What an oscillator's certificate covers: its radius in the annulus, written as the
+    state ``v = 1/r^2`` (the coordinate of its metric), its angle a clock."""
+    return {"annulus": [r_in, r_out], "states": [f"{label}.v"], "coordinate": "v = 1/r^2",
+            "box": [radius_coordinate(r_in, r_out)], "clock": f"{label}.theta"}
 
 
 def node_region(phases) -> dict:

@@ -18,6 +18,9 @@ EXPECTED = {
     "hopf_identity_annulus": (0, "certified", None, (0.75, 0.774)),
     # the exact infimum 3 * 0.8**2 - 1 = 0.92 is approached, never passed
     "hopf_radius": (0, "certified", None, (0.91, 0.92)),
+    # the radius as v = 1/r^2 (what compositions use): linear, 2 gamma^2 exactly
+    "hopf_inverse_square_radius": (0, "certified", True, (2.0, 2.0)),
+    "hopf_radius_r6": (0, "certified", True, (1.97, 2.0)),
     "transformation_cond_1e4": (0, "certified", True, (37.0, 37.5)),
     "transformation_eigenvalue_rate": (1, "not certified", False, (45.0, 50.0)),
     # Remark 3: as stated the metric is not positive definite; made so, its rate is 2 eps^2
@@ -73,3 +76,35 @@ def test_remark3_algebra():
     S = Mdot + J.T * M + M * J
     rate = sp.simplify(-(dx.T * S * dx)[0] / (2 * (dx.T * M * dx)[0]))
     assert sp.simplify(rate - 2 * r**2) == 0
+
+
+def test_best_radial_metric_algebra():
+    """docs/certify.md, "Oscillators": in v = 1/r^2 the Hopf radius is linear with rate
+    2 gamma^2; that is the metric 4 r^-6 on r, with which the rate is 2 gamma^2 at every
+    r; no radial metric m(r) > 0 beats it, since at r = gamma the flow vanishes; and the
+    family r^k gives (3 + k/2) r^2 - (1 + k/2) gamma^2, whose worst case over an annulus
+    around the cycle is largest at k = -6."""
+    import sympy as sp
+
+    r, g, k = sp.symbols("r gamma k", positive=True)
+    f = r * (g**2 - r**2)
+    v = 1 / r**2
+    assert sp.simplify(sp.diff(v, r) * f - (2 - 2 * g**2 * v)) == 0
+    m = sp.diff(v, r) ** 2  # the pull-back of metric 1 on v
+    assert sp.simplify(m - 4 * r**-6) == 0
+
+    def rate(metric):  # scalar: m' f + 2 m f' <= -2 rate m
+        return sp.simplify(-(sp.diff(metric, r) * f + 2 * metric * sp.diff(f, r)) / (2 * metric))
+
+    assert sp.simplify(rate(m) - 2 * g**2) == 0
+    mm = sp.Function("m")(r)
+    at_cycle = rate(mm).subs(r, g)
+    assert sp.simplify(at_cycle - 2 * g**2) == 0  # any m: f(gamma) = 0, f'(gamma) = -2 gamma^2
+    fam = sp.expand(rate(r**k))
+    assert sp.simplify(fam - ((3 + k / 2) * r**2 - (1 + k / 2) * g**2)) == 0
+    assert rate(sp.Integer(1)) == sp.expand(3 * r**2 - g**2)  # metric 1: 3 r_in^2 - gamma^2
+    # linear in r^2, so its worst case on [r_in, r_out] is at an end: best at k = -6
+    worst = [min(fam.subs({g: 1, k: kk, r: end}) for end in (sp.Rational(3, 10),
+                                                              sp.Rational(3, 2)))
+             for kk in range(-12, 3)]
+    assert max(worst) == 2 and worst.index(2) == 6 and worst.count(2) == 1

@@ -97,13 +97,18 @@ DMP_TAMPERS = {
         rate=bump(d["children"][1]["children"][1]["rate"], Fraction(3))),
     "oscillator region": lambda d: d["children"][1]["children"][1]["region"].update(
         annulus=[0.99, 1.01]),
-    # just above the exact radius rate 3 r_in^2 - gamma^2
+    # just above the exact radius rate 2 gamma^2
     "oscillator rate, slightly": lambda d: d["children"][1]["children"][1].update(
         rate=bump(d["children"][1]["children"][1]["rate"], Fraction(1000001, 1000000))),
     "oscillator metric": lambda d: d["children"][1]["children"][1].update(
         metric=[[{"exact": "1/2", "float": 0.5}]]),
     "oscillator clock": lambda d: d["children"][1]["children"][1]["region"].update(
         clock="none: the angle is a state"),
+    "oscillator coordinate": lambda d: d["children"][1]["children"][1]["region"].update(
+        coordinate="r", states=[d["children"][1]["children"][1]["region"]["states"][0][:-1]
+                                + "r"]),
+    "oscillator v box": lambda d: d["children"][1]["children"][1]["region"].update(
+        box=[[0.5, 1.5]]),
     "weight in binding": lambda d: d["binding"]["plan"]["weights"].__setitem__(0, 0.1),
     "weight in binding, rehashed": lambda d: (
         d["binding"]["plan"]["weights"].__setitem__(0, 0.1),
@@ -224,7 +229,7 @@ def test_bad_certificate_files_exit_2(tmp_path, capsys, content, fragment):
 
 def test_written_certificates_match_the_json_schema(dmp_cert, general_cert, tmp_path):
     import jsonschema
-    schema = json.loads((ROOT / "certificates/schema/certificate-v2.json").read_text())
+    schema = json.loads((ROOT / "certificates/schema/certificate-v3.json").read_text())
     jsonschema.Draft202012Validator.check_schema(schema)
     for d in (dmp_cert, general_cert):
         jsonschema.validate(json.loads((d / "cert.json").read_text()), schema)

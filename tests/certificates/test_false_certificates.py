@@ -603,7 +603,8 @@ def test_one_dimensional_transverse_contraction_is_refused_cleanly(tmp_path, cap
 
 
 def test_the_oscillator_annulus_is_the_one_the_options_give(tmp_path):
-    """A narrower annulus proves a larger rate on a smaller region than the spec's."""
+    """The certificate covers the spec's annulus: one the file narrowed (or widened, which
+    would claim more) is refused, whatever the rate (2 gamma^2 holds on both)."""
     import shutil
 
     shutil.copy(ROOT / "examples/demos/circle.csv", tmp_path / "circle.csv")
@@ -613,8 +614,7 @@ def test_the_oscillator_annulus_is_the_one_the_options_give(tmp_path):
     cert = p.with_suffix(".cert.json")
     doc = json.loads(cert.read_text())
     osc = doc["children"][1]
-    osc["region"]["annulus"] = [0.99375, 1.015625]
-    osc["rate"] = _exact(3 * Fraction(0.99375) ** 2 - 1)
+    osc["region"]["annulus"] = [0.05, 20.0]
     forge(cert, children=doc["children"])
     v = check_file(cert)
     assert v.status == "invalid" and "annulus" in v.reasons[0]

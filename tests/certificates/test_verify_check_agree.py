@@ -94,7 +94,7 @@ def _shipped_specs() -> list[Path]:
         sorted((ex / "paper" / "claims").glob("*.yaml"))
     # two paper panels, a discrete and a mixed one (every panel is certified by
     # tests/test_paper_figures.py, whose certificates the script re-checks in-process)
-    figs = [ex / "paper" / "fig1a_scale_A_1.yaml", ex / "paper" / "fig4_R_Beight_circleheart.yaml"]
+    figs = [ex / "paper" / "fig1b_scale_A_1.yaml", ex / "paper" / "fig4_R_Beight_circleheart.yaml"]
     return specs + figs
 
 

@@ -68,8 +68,10 @@ def test_interval_form_of_an_oscillator_is_its_polar_clock(prims):
         va = np.array(fa(np.r_[yz, math.cos(phi), math.sin(phi)], t)).ravel()
         vb = np.array(fb(np.r_[yz, 1.0], t)).ravel()
         np.testing.assert_allclose(vb[:4], va[:4], rtol=1e-9, atol=1e-6)
-        assert vb[4] == pytest.approx(0.0)  # on the cycle, dr/dt = 0
-    assert b.system.names[-1].endswith(".r") and not b.system.is_autonomous
+        assert vb[4] == pytest.approx(0.0)  # on the cycle v = 1/r^2 = 1, dv/dt = 0
+        # off it, dv/dt = 2 - 2 gamma^2 v: linear in v
+        assert np.array(fb(np.r_[yz, 0.5], t)).ravel()[4] == pytest.approx(1.0)
+    assert b.system.names[-1].endswith(".v") and not b.system.is_autonomous
 
 
 def test_switch_times_follow_the_plan(small):
@@ -91,7 +93,7 @@ def test_single_primitive_agrees(small, which):
     assert r.tight, (float(r.monolithic.rate), float(r.composed.rate))
     assert r.monolithic.rate <= r.composed.rate * Fraction(102, 100)
     if which == "circle":
-        assert r.composed.rate == 3 * Fraction(0.8) ** 2 - 1
+        assert r.composed.rate == 2  # the radius, 2 gamma^2, below the transformation's
         assert r.composed_metric_rate >= r.composed.rate * Fraction(98, 100)
 
 
@@ -113,7 +115,7 @@ def test_an_inflated_composed_rate_is_caught(small, which):
     from dmp.certify import certify
 
     cert = certify(node)
-    # above the phase rate 1 (A), 2 % above the radius rate 3 r_in^2 - 1 (circle): false
+    # above the phase rate 1 (A), 2 % above the radius rate 2 gamma^2 (circle): false
     cert.rate = Fraction(21, 20) if which == "A" else cert.rate * Fraction(51, 50)
     r = monolithic_crosscheck(node, composed=cert)
     assert not r.agrees

@@ -11,14 +11,15 @@ import pytest
 import dmp
 from certificates.cli import main
 from dmp.certify import certify
+from dmp.structure import radius_coordinate
 
 
 def sampled_worst(node, cert, n=400, seed=0):
     """max over samples of lambda_max(sym(T J T^-1)) + rate (should be <= 0).
 
     J is the Jacobian of the system in the certificate's coordinates: with oscillators,
-    the polar form (`build(node, form="interval")`: each oscillator's radius a state, its
-    angle the clock phi0 + t/(tau k)); without, the rolled-out graph (its max-shifted
+    the polar form (`build(node, form="interval")`: each oscillator's radius a state, as
+    v = 1/r^2, its angle the clock phi0 + t/(tau k)); without, the rolled-out graph (its max-shifted
     features do not underflow). T = diag(chol(M_T)^T, sqrt(c) I) is the metric's square root,
     formed per block to keep the check well conditioned (cond(M) is huge).
     """
@@ -42,7 +43,7 @@ def sampled_worst(node, cert, n=400, seed=0):
         x[:nyz] = rng.normal(size=nyz) * 10
         for _, leaf, sl, _ in d.leaves:
             x[sl] = rng.uniform(0, 1) if leaf.primitive.kind == "discrete" else \
-                rng.uniform(0.8, 1.5)
+                1 / rng.uniform(0.8, 1.5) ** 2  # v = 1/r^2
         t = rng.uniform(0, 20)
         J = np.asarray(jf(t, x))
         if not np.all(np.isfinite(J)):  # the unshifted features underflow far below s = c_i
@@ -71,7 +72,7 @@ def test_parallel_and_sequence_of_letters(prims):
         cert = certify(node)
         assert cert.certified, cert.reason
         assert sampled_worst(node, cert) <= 1e-9
-    assert cert.method == "theorem:sequential_combination"
+    assert cert.method == "theorem:time_varying_parallel_combination"
     assert [c.method for c in cert.children] == ["primitive:hierarchical_combination",
                                                  "theorem:parallel_combination",
                                                  "primitive:hierarchical_combination"]
@@ -82,11 +83,14 @@ def test_rhythmic_parts_are_transverse(prims):
     cert = certify(node)
     assert cert.certified and cert.property == "transverse_contraction"
     heart = cert.children[1].children[1]
-    # the radius of the oscillator contracts at 3 r_in^2 - gamma^2, exactly
-    assert heart.method == "exact:polar-radius"
-    assert heart.rate == 3 * Fr(0.8) ** 2 - 1 and heart.metric == [[1]]
-    assert heart.region == {"annulus": [0.8, 1.5], "states": ["1:heart.r"],
+    # the radius of the oscillator, as v = 1/r^2, contracts at 2 gamma^2, exactly
+    assert heart.method == "exact:inverse-square-radius"
+    assert heart.rate == 2 and heart.metric == [[1]]
+    assert heart.region == {"annulus": [0.8, 1.5], "states": ["1:heart.v"],
+                            "coordinate": "v = 1/r^2", "box": [radius_coordinate(0.8, 1.5)],
                             "clock": "1:heart.theta"}
+    lo, hi = (Fr(b) for b in radius_coordinate(0.8, 1.5))  # outward: contains [1/1.5^2, 1/0.8^2]
+    assert lo <= 1 / Fr(1.5) ** 2 and hi >= 1 / Fr(0.8) ** 2
     # the heart's coupling is zero: only the letter's enters k
     assert cert.extra["couplings"][1] == 0 < cert.extra["couplings"][0]
     assert sampled_worst(node, cert) <= 1e-9
@@ -102,7 +106,7 @@ def test_rhythmic_only_composition_keeps_its_parts_rate(prims):
         assert cert.certified and cert.property == "transverse_contraction", cert.reason
         trans = cert.children[0] if len(cert.children) == 2 and \
             cert.children[0].extra.get("label") == "transformation system" else None
-        radius = 3 * Fr(0.8) ** 2 - 1
+        radius = 2 * Fr(prims["circle"].gamma) ** 2
         lt = Fr(cert.extra["rates"]["driven"])
         assert cert.rate == min(lt, radius)
         assert Fr(cert.extra["block_weight"]) == 1
@@ -111,14 +115,21 @@ def test_rhythmic_only_composition_keeps_its_parts_rate(prims):
         assert sampled_worst(node, cert) <= 1e-9
 
 
-def test_oscillator_annulus_shrinks_until_the_radius_contracts(prims):
+def test_the_radius_rate_is_the_same_on_every_annulus_around_the_cycle(prims):
+    """In v = 1/r^2 the radius is linear: 2 gamma^2 on a wide annulus as on a narrow one
+    (the old metric 1 on r proved nothing for r_in <= gamma/sqrt(3)); an annulus that
+    does not surround the cycle is refused with the reason."""
+    from dmp.certify import rhythmic_phase_certificate
     from dmp.options import Options
 
-    # 3 (0.5)^2 - 1 < 0: the next annulus halves the distance to the cycle, r_in = 0.75
-    cert = certify(prims["circle"].modulate(), Options(annulus=(0.5, 1.5)))
-    radius = cert.children[1]
-    assert cert.certified and radius.region["annulus"] == [0.75, 1.25]
-    assert radius.rate == 3 * Fr(0.75) ** 2 - 1
+    for annulus in ((0.3, 1.5), (0.05, 3.0), (0.95, 1.05)):
+        cert = certify(prims["circle"].modulate(), Options(annulus=annulus))
+        radius = cert.children[1]
+        assert cert.certified and radius.region["annulus"] == list(annulus)
+        assert radius.rate == 2
+    bad = rhythmic_phase_certificate(1.0, "0:circle", (1.1, 1.5))
+    assert not bad.certified and "does not contain the limit cycle" in bad.reason
+    assert rhythmic_phase_certificate(2.0, "0:c").rate == 2 * 4  # 2 gamma^2
 
 
 def test_forcing_that_reads_the_radius_is_not_certified(prims, monkeypatch):

@@ -13,7 +13,7 @@ from contraction.compose import (
     hierarchical_combination,
     independent_combination,
     parallel_combination,
-    sequential_combination,
+    time_varying_parallel_combination,
 )
 from contraction.prove import prove_contraction
 
@@ -110,11 +110,11 @@ def test_parallel_combination_holds_for_the_summed_vector_field():
 
 
 @pytest.mark.parametrize("smin,ok", [(Fr(1, 2), True), (Fr(0), False)])
-def test_sequential_combination(smin, ok):
+def test_time_varying_parallel_combination(smin, ok):
     eye = [[Fr(1)]]
     kids = [Certificate(property="contraction", status="certified", region={}, rate=Fr(r),
                         metric=eye) for r in (2, 4)]
-    cert = sequential_combination(kids, smin)
+    cert = time_varying_parallel_combination(kids, smin)
     assert cert.certified == ok
     if ok:
         assert cert.rate == smin * 2

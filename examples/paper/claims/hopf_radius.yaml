@@ -1,5 +1,6 @@
 description: >
-  The oscillator certificate that compositions use (docs/certify.md, "Oscillators"):
+  The oscillator certificate that compositions used up to certificate version 2
+  (docs/certify.md, "Oscillators"; version 3 uses hopf_inverse_square_radius.yaml):
   in polar coordinates the angle of the Andronov-Hopf oscillator is a clock
   (dtheta/dt = 1/tau depends on no state), so the direction transverse to its limit
   cycle is the radius, which contracts with metric 1 at 3 r_in**2 - gamma**2 = 0.92
