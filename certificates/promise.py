@@ -18,6 +18,8 @@ def promise_text(prop: str, rate: float | None, cond: float | None, dmp: bool = 
             else "the distance between any two solutions in the region")
     if prop == "transverse_contraction":
         what = "the distance of a nearby solution to another one's orbit (phase aside)"
+        if dmp:  # the certificate's coordinates: an oscillator's radius enters as 1/r^2
+            what += " in the coordinates (y, z, s, 1/r^2)"
     text = f"{what} shrinks at least like exp(-{rate:.4g} t)"
     if cond is not None and math.isfinite(cond) and cond >= 1:
         text += (f", after growing by at most sqrt(cond(M)) = {math.sqrt(cond):.3g} "

@@ -173,6 +173,14 @@ def test_verify_says_what_a_certificate_promises(tmp_path, capsys):
     assert "upper bound" in out  # the overshoot factor is called what it is
 
 
+def test_a_rhythmic_promise_names_the_coordinates_it_holds_in():
+    from certificates.promise import promise_text
+
+    text = promise_text("transverse_contraction", 2.0, 9.36e3, dmp=True)
+    assert "(phase aside)" in text and "1/r^2" in text and "exp(-2 t)" in text
+    assert "1/r^2" not in promise_text("transverse_contraction", 2.0, 1.0)
+
+
 def test_a_three_dimensional_plot_says_it_is_a_projection(tmp_path, monkeypatch):
     import numpy as np
 
