@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from certificates import __version__
@@ -48,6 +49,12 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"cdmp: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # the reader went away (`cdmp verify X | head -1`): what was written, stays written
+        # (files are written before anything is printed); say nothing, as Unix tools do
+        if own_process:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except (ValueError, OSError) as err:  # library-level bad input (demo arrays, files)
         msg = str(err).splitlines()[0] if str(err) else type(err).__name__
         print(f"cdmp: error: {msg}", file=sys.stderr)

@@ -197,3 +197,15 @@ def test_a_three_dimensional_plot_says_it_is_a_projection(tmp_path, monkeypatch)
     traj = Trajectory(t, y, y, y, False, dims=("x", "y", "z"))
     plot.save_plot(traj, tmp_path / "p.png", title="plan")
     assert any("projection on x, y" in s for s in titles)
+
+
+def test_a_reader_that_goes_away_gets_no_traceback_and_no_error_line(tmp_path):
+    """`cdmp verify X | head -1`: the pipe closes early; cdmp says nothing and exits 141."""
+    spec = tmp_path / "s.yaml"
+    spec.write_text("system: {states: [x], dynamics: {x: \"-x\"}}\nregion: {box: {x: [-1, 1]}}\n")
+    p = subprocess.Popen([sys.executable, "-m", "certificates", "verify", str(spec)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()  # the reader is gone before anything is written
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) == 141
+    assert err == ""
