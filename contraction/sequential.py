@@ -75,9 +75,10 @@ def sequential_combination(system: System, u: ca.SX, region: Box, *, rate=None,
     states = ca.symvar(system.x)
     if any(not any(ca.is_equal(v, w) for w in states) for v in ca.symvar(u)):
         return _refuse(region_dict, "u reads symbols that are not states of the system")
-    if metric is not None and ca.depends_on(ca.SX(metric), ca.vertcat(system.x, system.t)):
-        return _refuse(region_dict, "the metric must be constant: with a state-dependent "
-                       "one the segment argument needs its geodesics in the region")
+    if metric is not None and ca.symvar(ca.SX(metric)):
+        return _refuse(region_dict, "the metric must be constant (no states, t or other "
+                       "symbols): with a state-dependent one the segment argument needs its "
+                       "geodesics in the region")
     g = System(x=system.x, f=system.f - u, t=system.t, names=system.names,
                blocks=dict(system.blocks), info={**system.info, "rule": "f - u"})
     part = verify(g, region, "contraction", metric=metric, rate=rate,
@@ -90,8 +91,10 @@ def sequential_combination(system: System, u: ca.SX, region: Box, *, rate=None,
                            reason=f"f - u is not proven contracting: {part.reason}")
     if metric is not None:  # constant (checked above): its values, exactly as the graph has them
         values = ca.DM(ca.evalf(ca.SX(metric)))
-        part_metric = [[Fraction(float(values[i, j])) for j in range(values.shape[1])]
-                       for i in range(values.shape[0])]
+        n = values.shape[0]
+        # the symmetric part, which is what the proof checked
+        part_metric = [[(Fraction(float(values[i, j])) + Fraction(float(values[j, i]))) / 2
+                        for j in range(n)] for i in range(n)]
     else:
         part_metric = part.metric
     if not _constant(part_metric):

@@ -82,6 +82,7 @@ def test_a_claimed_rate_is_proven_or_refused_exactly():
     (3 * x[0], None, "shape"),
     (3 * x + ca.SX.sym("k"), None, "not states"),
     (3 * x, ca.SX.eye(2) * (1 + x[0] ** 2), "constant"),
+    (3 * x, ca.SX.eye(2) * ca.SX.sym("p"), "constant"),
 ])
 def test_preconditions_are_refused_by_name(u, metric, why):
     cert = sequential_combination(LEADER, u, BOX, metric=metric, t_range=(0.0, 1.0))
