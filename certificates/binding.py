@@ -13,7 +13,7 @@ import json
 import math
 from dataclasses import asdict
 
-from dmp.combine import Modulated, Parallel, Sequence
+from dmp.combine import Modulated, Parallel, Sequence, as_node, group_offset
 
 
 def _num(v):
@@ -34,15 +34,21 @@ def plan_binding(node) -> dict:
                 "rotation": [[_num(v) for v in row] for row in node.rotation],
                 "time_scale": _num(node.time_scale), "offset": [_num(v) for v in node.offset],
                 "t_offset": _num(node.t_offset)}
+    node = as_node(node, "plan_binding")  # groups keep only their offsets
     if isinstance(node, Parallel):
-        return {"parallel": [plan_binding(c) for c in node.nodes],
-                "weights": [_num(w) for w in node.weights], "t_offset": _num(node.t_offset)}
-    if isinstance(node, Sequence):
-        return {"sequence": [plan_binding(c) for c in node.nodes],
-                "t_offsets": [_num(v) for v in node.t_offsets],
-                "windows": [[_num(v) for v in w] for w in node.windows],
-                "t_offset": _num(node.t_offset)}
-    raise TypeError(type(node).__name__)
+        out = {"parallel": [plan_binding(c) for c in node.nodes],
+               "weights": [_num(w) for w in node.weights], "t_offset": _num(node.t_offset)}
+    elif isinstance(node, Sequence):
+        out = {"sequence": [plan_binding(c) for c in node.nodes],
+               "t_offsets": [_num(v) for v in node.t_offsets],
+               "windows": [[_num(v) for v in w] for w in node.windows],
+               "t_offset": _num(node.t_offset)}
+    else:
+        raise TypeError(type(node).__name__)
+    b = group_offset(node)
+    if b is not None:  # absent when zero: the bindings of plans without one are unchanged
+        out["offset"] = [_num(v) for v in b]
+    return out
 
 
 def primitive_binding(prim, source: dict) -> dict:

@@ -8,7 +8,7 @@ Schema (DESIGN.md "Spec shapes"; full reference in docs/spec-dmp.md)::
     rollout: {dt, t_end}
 
     NODE = {primitive: NAME, MOD...} | {parallel: [NODE...], MOD...} | {sequence: [NODE...], MOD...}
-    MOD  = scale, rotation_deg (2-D) | rotation (3x3), time_scale, offset,   (primitive nodes)
+    MOD  = scale, rotation_deg (2-D) | rotation (nxn), time_scale, offset   (every node)
            weight (children of a parallel), t_offset, window (children of a sequence)
 
 Relative paths are resolved against the spec file's folder.
@@ -27,7 +27,7 @@ import dmp
 from certificates import validate as v
 from certificates.errors import InputError
 from contraction.errors import PreconditionError
-from dmp.combine import check_rotation, check_window, rotation_2d
+from dmp.combine import as_node, check_rotation, check_window, rotation_2d
 from dmp.io import demo_dims, load_demo, load_primitive
 from dmp.options import Options
 
@@ -86,7 +86,8 @@ def load_dmp_spec(path) -> DMPSpec:
     sources: dict = {}
     prims = _primitives(src, path.parent, data["primitives"], params, sources)
     plan = _node(src, "plan", data["plan"], prims, place=None)
-    spec = DMPSpec(src, plan, prims, sources, params)
+    # one resolved tree for every consumer (build, certify, check, binding, report)
+    spec = DMPSpec(src, as_node(plan, src), prims, sources, params)
     if "rollout" in data:
         v.check_keys(src, "rollout", data["rollout"], ROLLOUT_KEYS)
         r = data["rollout"]
@@ -156,7 +157,7 @@ def _node(src, f, node, prims, place):
         raise InputError(src, f, "expected a mapping with exactly one of 'primitive', "
                          "'parallel', 'sequence'")
     kind = kinds[0]
-    allowed = {kind} | PLACE_KEYS | (MOD_KEYS if kind == "primitive" else set())
+    allowed = {kind} | PLACE_KEYS | MOD_KEYS
     v.check_keys(src, f, node, allowed)
     if "weight" in node and place != "parallel":
         raise InputError(src, f"{f}.weight", "only applies to children of a parallel node")
@@ -167,7 +168,7 @@ def _node(src, f, node, prims, place):
         if not isinstance(name, str) or name not in prims:
             raise InputError(src, f"{f}.primitive", f"expected one of {sorted(prims)}, got "
                              f"{name!r}")
-        out = _modulated(src, f, node, prims[name])
+        out = _modulated(src, f, node, prims[name].modulate(), f"primitive {name!r}")
     else:
         children = node[kind]
         if not isinstance(children, list) or not children:
@@ -184,6 +185,7 @@ def _node(src, f, node, prims, place):
             out = dmp.parallel([s.shifted(t) for s, t in subs], weights)
         else:
             out = _sequence(src, f"{f}.{kind}", children, [s for s, _ in subs])
+        out = _modulated(src, f, node, out, f"the {kind} at {f}")
     t_off = v.number(src, f"{f}.t_offset", node.get("t_offset", 0.0))
     return (out, t_off) if place is not None else out.shifted(t_off)
 
@@ -207,16 +209,18 @@ def _sequence(src, f, children, nodes):
     return dmp.sequence(nodes, offs, wins)
 
 
-def _modulated(src, f, node, prim):
+def _modulated(src, f, node, target, who):
+    """`target` (a leaf or a group) with the node's modulation keys applied."""
     try:
-        return _modulated_checked(src, f, node, prim)
-    except PreconditionError as err:  # name the primitive too: which one, which value
-        raise PreconditionError(err.source, err.field,
-                                f"{err.expected} (primitive {prim.name!r})") from None
+        return _modulated_checked(src, f, node, target)
+    except PreconditionError as err:  # name the node too: which one, which value
+        raise PreconditionError(err.source, err.field, f"{err.expected} ({who})") from None
 
 
-def _modulated_checked(src, f, node, prim):
-    n = prim.n_dims
+def _modulated_checked(src, f, node, target):
+    if not MOD_KEYS & node.keys():
+        return target
+    n = target.n_dims
     scale = v.number(src, f"{f}.scale", node.get("scale", 1.0))
     k = v.number(src, f"{f}.time_scale", node.get("time_scale", 1.0))
     for name, val in (("scale", scale), ("time_scale", k)):
@@ -228,7 +232,7 @@ def _modulated_checked(src, f, node, prim):
     R = None
     if "rotation_deg" in node:
         if n != 2:
-            raise InputError(src, f"{f}.rotation_deg", f"only for 2-D primitives; this one is "
+            raise InputError(src, f"{f}.rotation_deg", f"only for 2-D movements; this one is "
                              f"{n}-D: use 'rotation' ({n}x{n} matrix)")
         R = rotation_2d(v.number(src, f"{f}.rotation_deg", node["rotation_deg"]))
     elif "rotation" in node:
@@ -237,7 +241,7 @@ def _modulated_checked(src, f, node, prim):
     offset = None
     if "offset" in node:
         offset = v.number_list(src, f"{f}.offset", node["offset"], length=n)
-    return prim.modulate(scale=scale, rotation=R, time_scale=k, offset=offset)
+    return target.modulate(scale=scale, rotation=R, time_scale=k, offset=offset)
 
 
 def cross_check_budget(path: Path) -> int | None:

@@ -61,8 +61,56 @@ def _time(v, field, source=SRC, allow_inf=False):
     return float(v)
 
 
+def _set_modulation(node, n: int) -> None:
+    """Validate and normalise a node's scale, rotation, time scale and offset in place
+    (one rule for leaves and groups)."""
+    object.__setattr__(node, "scale", _positive(node.scale, "scale"))
+    object.__setattr__(node, "time_scale", _positive(node.time_scale, "time_scale"))
+    R = node.rotation
+    if R is None:
+        R = np.eye(n)
+    elif np.ndim(R) == 0:
+        if n != 2:
+            raise InputError(SRC, "rotation", f"an angle needs a 2-D primitive, got {n}-D")
+        R = rotation_2d(math.degrees(float(R)))
+    object.__setattr__(node, "rotation", check_rotation(R, n))
+    b = np.zeros(n) if node.offset is None else np.asarray(node.offset, float).ravel()
+    if b.shape != (n,) or not np.all(np.isfinite(b)):
+        raise InputError(SRC, "offset", f"expected {n} finite numbers")
+    object.__setattr__(node, "offset", b)
+
+
+class _Modulable:
+    """`modulate`, shared by leaves and groups: a new modulation on top of the node's own."""
+
+    def modulate(self, scale: float = 1.0, rotation=None, time_scale: float = 1.0,
+                 offset=None):
+        """This node with ``y -> a R y + b`` applied to its whole movement, k times slower.
+
+        Composes with the node's own modulation: the new one acts after it, so the node's
+        position ``y`` becomes ``a R y + b`` (the node's own offset is scaled and rotated
+        too) and its time scale is multiplied by k. On a parallel or sequence node the time
+        scale also stretches the node's windows and its children's time offsets by k.
+        Parameters as `Modulated`.
+        """
+        outer = Modulated(_Shape(self.n_dims), scale=scale, rotation=rotation,
+                          time_scale=time_scale, offset=offset)
+        aR = outer.scale * outer.rotation
+        return replace(self, scale=outer.scale * self.scale,
+                       rotation=outer.rotation @ self.rotation,
+                       time_scale=outer.time_scale * self.time_scale,
+                       offset=aR @ self.offset + outer.offset)
+
+
+@dataclass(frozen=True)
+class _Shape:
+    """Stands for a node of n dimensions where `Modulated` validates a modulation alone."""
+
+    n_dims: int
+
+
 @dataclass(frozen=True, eq=False)
-class Modulated:
+class Modulated(_Modulable):
     """A primitive with spatial scale a, rotation R, time scale k and offset b.
 
     Following the paper's Remark 5, the primitive's input becomes
@@ -96,21 +144,7 @@ class Modulated:
     t_offset: float = 0.0
 
     def __post_init__(self):
-        n = self.primitive.n_dims
-        object.__setattr__(self, "scale", _positive(self.scale, "scale"))
-        object.__setattr__(self, "time_scale", _positive(self.time_scale, "time_scale"))
-        R = self.rotation
-        if R is None:
-            R = np.eye(n)
-        elif np.ndim(R) == 0:
-            if n != 2:
-                raise InputError(SRC, "rotation", f"an angle needs a 2-D primitive, got {n}-D")
-            R = rotation_2d(math.degrees(float(R)))
-        object.__setattr__(self, "rotation", check_rotation(R, n))
-        b = np.zeros(n) if self.offset is None else np.asarray(self.offset, float).ravel()
-        if b.shape != (n,) or not np.all(np.isfinite(b)):
-            raise InputError(SRC, "offset", f"expected {n} finite numbers")
-        object.__setattr__(self, "offset", b)
+        _set_modulation(self, self.primitive.n_dims)
         object.__setattr__(self, "t_offset", _time(self.t_offset, "t_offset"))
 
     @property
@@ -134,8 +168,15 @@ class Modulated:
         return self.scale * ca.mtimes(ca.DM(self.rotation), p) + ab * ca.DM(self.offset)
 
 
-class _Group:
-    """What parallel and sequence nodes share: children of one dimension, a start time."""
+class _Group(_Modulable):
+    """What parallel and sequence nodes share: children of one dimension, a start time,
+    and a modulation of the whole sub-movement (``y -> a R y + b``, k times slower)."""
+
+    def _check_group(self, nodes) -> None:
+        _same_dims(nodes, type(self).__name__.lower())
+        object.__setattr__(self, "nodes", nodes)
+        object.__setattr__(self, "t_offset", _time(self.t_offset, "t_offset"))
+        _set_modulation(self, nodes[0].n_dims)
 
     @property
     def n_dims(self) -> int:
@@ -156,6 +197,10 @@ class Parallel(_Group):
     nodes: tuple
     weights: tuple
     t_offset: float = 0.0
+    scale: float = 1.0
+    rotation: np.ndarray | None = None
+    time_scale: float = 1.0
+    offset: np.ndarray | None = None
 
     def __post_init__(self):
         if isinstance(self.nodes, str) or not hasattr(self.nodes, "__iter__"):
@@ -175,10 +220,8 @@ class Parallel(_Group):
             if v < 0:
                 raise PreconditionError(SRC, f"parallel.weights[{i}]", f"expected a weight >= 0, "
                                         f"got {v!r}")
-        _same_dims(nodes, "parallel")
-        object.__setattr__(self, "nodes", nodes)
+        self._check_group(nodes)
         object.__setattr__(self, "weights", tuple(float(v) for v in w))
-        object.__setattr__(self, "t_offset", _time(self.t_offset, "t_offset"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,6 +239,10 @@ class Sequence(_Group):
     t_offsets: tuple
     windows: tuple
     t_offset: float = 0.0
+    scale: float = 1.0
+    rotation: np.ndarray | None = None
+    time_scale: float = 1.0
+    offset: np.ndarray | None = None
 
     def __post_init__(self):
         if isinstance(self.nodes, str) or not hasattr(self.nodes, "__iter__"):
@@ -212,11 +259,9 @@ class Sequence(_Group):
         checked = []
         for i, w in enumerate(wins):
             checked.append(check_window(w, f"sequence.windows[{i}]"))
-        _same_dims(nodes, "sequence")
-        object.__setattr__(self, "nodes", nodes)
+        self._check_group(nodes)
         object.__setattr__(self, "t_offsets", offs)
         object.__setattr__(self, "windows", tuple(checked))
-        object.__setattr__(self, "t_offset", _time(self.t_offset, "t_offset"))
 
 
 def check_window(w, field="window", source=SRC) -> tuple[float, float, float, float]:
@@ -232,7 +277,8 @@ def check_window(w, field="window", source=SRC) -> tuple[float, float, float, fl
 
 
 def as_node(node, where: str = "node"):
-    """`node` as a combination node: a `Primitive` stands for itself unmodulated.
+    """`node` as a combination node, its modulations resolved onto its leaves
+    (`resolve_modulation`): a `Primitive` stands for itself unmodulated.
 
     Raises TypeError (one line, naming `where` and what was expected) for anything else.
     """
@@ -240,10 +286,65 @@ def as_node(node, where: str = "node"):
 
     if isinstance(node, Primitive):
         return node.modulate()
-    if isinstance(node, Modulated | Parallel | Sequence):
+    if isinstance(node, Modulated):
         return node
+    if isinstance(node, Parallel | Sequence):
+        return resolve_modulation(node) if _modulated_group(node) else node
     raise TypeError(f"{where}: expected a node (a Primitive, primitive.modulate(...), "
                     f"dmp.parallel or dmp.sequence), got {type(node).__name__}")
+
+
+def _modulated_group(node) -> bool:
+    """Does a group below (or at) `node` carry a scale, rotation or time scale?"""
+    if isinstance(node, Modulated):
+        return False
+    own = node.scale != 1.0 or node.time_scale != 1.0 or \
+        not np.array_equal(node.rotation, np.eye(node.n_dims))
+    return own or any(_modulated_group(c) for c in node.nodes)
+
+
+def resolve_modulation(node, scale: float = 1.0, rotation=None, time_scale: float = 1.0):
+    """The same movement with every scale, rotation and time scale moved onto the leaves.
+
+    Exact because every input enters one linear transformation system: a group's
+    ``a R`` distributes over its children's weighted (or windowed) sum of inputs,
+    ``a R (sum_j c_j(t) p_j) = sum_j c_j(t) (a R p_j)``, and a leaf's own offset b_l
+    becomes ``a R b_l``. A group's offset stays on the group (a constant input
+    ``alpha_z beta_z b`` that its children's weights or windows need not sum to 1 to
+    carry). A group's time scale k multiplies its leaves' time scales and stretches its
+    windows and its children's time offsets by k; its own time offset is in its parent's
+    time and is stretched by the ancestors' scales only. The result's groups have scale
+    1, rotation I and time scale 1; a tree without group modulation comes back equal
+    (to the bit).
+
+    Parameters
+    ----------
+    node : Modulated, Parallel or Sequence
+    scale, rotation, time_scale : the ancestors' accumulated modulation (defaults: none).
+    """
+    n = node.n_dims
+    R = np.eye(n) if rotation is None else rotation
+    a, k = scale, time_scale
+    if isinstance(node, Modulated):
+        return replace(node, scale=a * node.scale, rotation=R @ node.rotation,
+                       time_scale=k * node.time_scale, offset=a * R @ node.offset,
+                       t_offset=k * node.t_offset)
+    a2, R2, k2 = a * node.scale, R @ node.rotation, k * node.time_scale
+    kids = tuple(resolve_modulation(c, a2, R2, k2) for c in node.nodes)
+    common = {"nodes": kids, "t_offset": k * node.t_offset, "scale": 1.0, "rotation": np.eye(n),
+              "time_scale": 1.0, "offset": a * R @ node.offset}
+    if isinstance(node, Parallel):
+        return replace(node, **common)
+    return replace(node, t_offsets=tuple(k2 * v for v in node.t_offsets),
+                   windows=tuple(tuple(k2 * v for v in w) for w in node.windows), **common)
+
+
+def group_offset(node) -> np.ndarray | None:
+    """The constant offset a resolved group adds to its sub-movement, or None (a leaf's
+    offset is part of its input; zero offsets are None too)."""
+    if isinstance(node, Modulated) or not np.any(node.offset):
+        return None
+    return node.offset
 
 
 def _same_dims(nodes, field):
@@ -311,15 +412,18 @@ def node_key(node) -> tuple:
     well as the system's hash does, without building the graph (which costs more than a
     rollout of a large primitive).
     """
+    return _key(as_node(node, "node_key"))
+
+
+def _key(node) -> tuple:
     if isinstance(node, Modulated):
         return ("m", node.primitive.content_hash(), node.primitive.name, float(node.scale),
                 node.rotation.tobytes(), float(node.time_scale), node.offset.tobytes(),
                 float(node.t_offset))
+    b = group_offset(node)
+    own = (float(node.t_offset),) if b is None else (float(node.t_offset), b.tobytes())
     if isinstance(node, Parallel):
-        return ("p", tuple(map(float, node.weights)), float(node.t_offset),
-                tuple(node_key(c) for c in node.nodes))
-    if isinstance(node, Sequence):
-        return ("s", tuple(map(float, node.t_offsets)),
-                tuple(tuple(map(float, w)) for w in node.windows), float(node.t_offset),
-                tuple(node_key(c) for c in node.nodes))
-    return node_key(as_node(node))
+        return ("p", tuple(map(float, node.weights)), own, tuple(_key(c) for c in node.nodes))
+    return ("s", tuple(map(float, node.t_offsets)),
+            tuple(tuple(map(float, w)) for w in node.windows), own,
+            tuple(_key(c) for c in node.nodes))

@@ -20,7 +20,7 @@ import numpy as np
 from contraction.errors import PreconditionError
 from contraction.system import System
 from dmp.basis import unit_vector
-from dmp.combine import Modulated, Parallel, Sequence, as_node, window
+from dmp.combine import Modulated, Parallel, Sequence, as_node, group_offset, window
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,7 +117,7 @@ def build(node, form: str = "rollout") -> DMPSystem:
     y, z = ca.SX.sym("y", n), ca.SX.sym("z", n)
     names = [f"y{i + 1}" for i in range(n)] + [f"z{i + 1}" for i in range(n)]
     blocks = {"y": slice(0, n), "z": slice(n, 2 * n)}
-    ctx = _Context(t, names, blocks, 2 * n, form)
+    ctx = _Context(t, names, blocks, 2 * n, form, alpha_z * beta_z)
     u = _input(node, ctx, start=0.0)
     x = ca.vertcat(y, z, *ctx.phases)
     f = ca.vertcat(z / tau, (-alpha_z * beta_z * y - alpha_z * z + u) / tau, *ctx.rates)
@@ -135,8 +135,9 @@ def build(node, form: str = "rollout") -> DMPSystem:
 
 
 class _Context:
-    def __init__(self, t, names, blocks, start, form="rollout"):
+    def __init__(self, t, names, blocks, start, form="rollout", az_bz=1.0):
         self.t, self.names, self.blocks, self.next = t, names, blocks, start
+        self.az_bz = az_bz  # a group's offset b enters as the constant input az_bz b
         self.phases, self.rates, self.phase0, self.leaves = [], [], [], []
         self.form = form
         self.angle_reads = []
@@ -183,12 +184,13 @@ def _input(node, ctx: _Context, start: float) -> ca.SX:
         form = "unit" if ctx.form == "rollout" and node.primitive.kind == "rhythmic" else \
             ctx.form
         return node.input(ctx.new_phase(node, start), form)
+    b = group_offset(node)
+    total = ca.SX.zeros(node.n_dims) if b is None else ctx.az_bz * ca.DM(b)
     if isinstance(node, Parallel):
-        return sum((w * _input(nd, ctx, start) for nd, w in zip(node.nodes, node.weights,
-                                                                 strict=True)),
-                   ca.SX.zeros(node.n_dims))
+        for nd, w in zip(node.nodes, node.weights, strict=True):
+            total = total + w * _input(nd, ctx, start)
+        return total
     if isinstance(node, Sequence):
-        total = ca.SX.zeros(node.n_dims)
         for nd, off, win in zip(node.nodes, node.t_offsets, node.windows, strict=True):
             # the interval form covers t >= 0 only: edges done by then are constants
             after = -start if ctx.form == "interval" else -math.inf
@@ -214,7 +216,8 @@ def _initial(node, tau: float, weight: float, start: float):
         moving = start <= 0.0
         v0 = node.scale * node.rotation @ p.yd0 / node.time_scale if moving else np.zeros(n)
         return weight * y0, weight * tau * v0
-    y, z = np.zeros(n), np.zeros(n)
+    b = group_offset(node)
+    y, z = (np.zeros(n) if b is None else weight * b), np.zeros(n)
     if isinstance(node, Parallel):
         parts = [(nd, w) for nd, w in zip(node.nodes, node.weights, strict=True)]
     else:

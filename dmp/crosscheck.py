@@ -58,7 +58,7 @@ import numpy as np
 from contraction.certificate import Certificate
 from contraction.fixed_metric import certify_fixed_metric
 from contraction.region import Box
-from dmp.combine import Modulated, Sequence
+from dmp.combine import Modulated, Sequence, as_node
 from dmp.compose import build
 from dmp.options import Options, annulus_of
 from dmp.structure import radius_coordinate
@@ -242,6 +242,7 @@ def monolithic_crosscheck(node, opts: Options | None = None, *, composed=None,
     from dmp.certify import certify
 
     opts = opts or Options()
+    node = as_node(node, "monolithic_crosscheck")
     budget = default_budget(node) if budget is None else int(budget)
     leaves = list(node.leaves())
     if composed is None:

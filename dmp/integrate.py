@@ -12,7 +12,7 @@ import numpy as np
 
 from contraction.errors import InputError
 from dmp import codegen, forcing_kernel
-from dmp.combine import Modulated, Parallel, Sequence, node_key
+from dmp.combine import Modulated, Parallel, Sequence, as_node, group_offset, node_key
 from dmp.compose import DMPSystem, build
 
 
@@ -120,6 +120,7 @@ def _memoised(memo: OrderedDict, key, make, size: int = _MEMO_SIZE):
 def default_duration(node) -> float:
     """Long enough to see a node's movement settle: the latest leaf's end + margin."""
     end = 0.0
+    node = as_node(node, "default_duration")
 
     def walk(nd, start):
         nonlocal end
@@ -162,6 +163,8 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
     -------
     Trajectory with T = round(t_end / dt) + 1 samples.
     """
+    if not isinstance(node, DMPSystem):
+        node = as_node(node, "dmp.integrate.rollout")
     if t_end is None:
         t_end = default_duration(node) if not isinstance(node, DMPSystem) else 1.0
     for name, v in (("dt", dt), ("t_end", t_end)):
@@ -194,8 +197,16 @@ _open_memo: OrderedDict = OrderedDict()
 
 
 def _open_loop_applies(node) -> bool:
-    # load() is None without a compiler, too
-    return isinstance(node, Modulated | Parallel | Sequence) and forcing_kernel.load() is not None
+    # load() is None without a compiler, too; the kernel sums leaf inputs only, so a group's
+    # offset (a constant input of its own) takes the default path
+    return isinstance(node, Modulated | Parallel | Sequence) and not _has_group_offset(node) \
+        and forcing_kernel.load() is not None
+
+
+def _has_group_offset(node) -> bool:
+    if isinstance(node, Modulated):
+        return False
+    return group_offset(node) is not None or any(_has_group_offset(c) for c in node.nodes)
 
 
 def _open_loop_states(node, dt: float, n_steps: int):
