@@ -17,11 +17,13 @@ from certificates.output import (
     progress_bar,
     want_progress,
 )
-from certificates.promise import promise_text
+from certificates.promise import promise_text, windows_text
 from certificates.selfcheck import independently_checked
 from certificates.spec import cross_check_budget, load_dmp_spec, options_from_spec
 from dmp.certify import certify
+from dmp.combine import Sequence
 from dmp.compose import build
+from dmp.periodic_promise import periodic_promise
 
 
 def tree(cert) -> dict:
@@ -77,6 +79,8 @@ def verify_dmp_spec(path: Path, args) -> int:
                 "binding_hash": binding_hash(binding)})
     doc = independently_checked(jsonable(_strip(doc)), str(path), args.output, summary)
     cert_ok = doc["status"] == "certified"
+    if cert_ok and cert.property == "transverse_contraction":  # paper Remark 1
+        summary["periodic"] = periodic_promise(spec.plan, cert, system).to_json()
     if args.output:
         write_text_atomic(args.output, json.dumps(doc, indent=1) + "\n")
     if args.report:
@@ -90,12 +94,21 @@ def verify_dmp_spec(path: Path, args) -> int:
         if cert_ok:
             print("  promise: " + promise_text(cert.property, float(cert.rate), cert.cond,
                                                dmp=True))
+            if _has_sequence(spec.plan):
+                print("  windows: " + windows_text())
+            if "periodic" in summary:
+                p = summary["periodic"]
+                print("  periodic (Remark 1): " + (p["promise"] or f"no promise: {p['reason']}"))
         _print_tree(summary["tree"], "  ")
         if summary["reason"]:
             print(f"  reason: {summary['reason']}", file=sys.stdout)
         if "cross_check" in summary:
             _print_cross_check(summary["cross_check"])
     return 0 if summary["ok"] else 1
+
+
+def _has_sequence(node) -> bool:
+    return isinstance(node, Sequence) or any(_has_sequence(c) for c in getattr(node, "nodes", ()))
 
 
 def _cross_check(plan, opts, cert, budget, args) -> dict:
