@@ -134,14 +134,23 @@ def parallel_combination(children: list[Certificate], weights, region: dict | No
 def time_varying_parallel_combination(children: list[Certificate], min_total_activation,
                                       region: dict | None = None) -> Certificate:
     """Parallel combination with time-varying weights: ``f = sum_i sigma_i(t) f_i``
-    (Sec. II-B-1, which allows alpha_i(t) > 0; the paper's Application 2 sequences
-    primitives this way, with activation functions as the weights).
+    (Sec. II-B-1, which allows alpha_i(t) > 0).
 
     Activations ``sigma_i(t) in [0, 1]`` are bounded (and smooth, so solutions
     exist and are unique); if every ``f_i`` contracts in the same metric M at
     rate ``lambda_i`` and ``sum_i sigma_i(t) >= sigma_min > 0`` for all t, then at
     every t the sum contracts at rate ``sum_i sigma_i(t) lambda_i >= sigma_min
-    min_i lambda_i``. The certificate promises that rate uniformly in t >= 0.
+    min_i lambda_i``. The certificate promises that rate uniformly in t >= 0. The paper's
+    ``alpha_i(t) > 0`` alone gives no uniform rate: ``dx/dt = -e^{-t} x`` shrinks the
+    distance of two solutions by the factor e^{-1} in all, never to 0.
+
+    A DMP sequence (the paper's Application 2) is not this sum of vector fields: its
+    activations weight the INPUTS of one transformation system, ``f + B sum_i alpha_i(t)
+    p_i`` (Remark 1's form, with ``sum_i alpha_i`` 0 in a gap and up to the number of
+    overlapping windows elsewhere). The transformation system contracts whatever its
+    input, so `dmp.certify` proves a sequence by `hierarchical_combination`, the
+    activations entering only through their bound 1 on the coupling, and its rate does
+    not depend on them; the node keeps this rule's name as its method.
     """
     method = "theorem:time_varying_parallel_combination"
     prop, m0, bad, region = _start(children, method, region)
