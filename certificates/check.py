@@ -206,8 +206,7 @@ def _check_dmp(doc, spec_path: Path, v: Verdict) -> None:
     if isinstance(st, str):
         raise _Invalid(f"structure: {st}")
     v.checks += st.checks
-    leaves = list(spec.plan.leaves())
-    tau = transformation_tau(spec.plan, leaves[0].primitive.tau)
+    tau = transformation_tau(spec.plan)
     ctx = _DMPContext(dsys, tau, opts, v, st)
     ctx.node(spec.plan, doc)
     v.checks.append(f"{ctx.n_nodes} composition node(s) and {ctx.n_oscillators} oscillator "
@@ -230,7 +229,7 @@ class _DMPContext:
         self.dsys, self.tau, self.opts, self.v = dsys, Fraction(float(tau)), opts, v
         self.structure = structure
         self.counter = 0
-        self.trans = None  # (metric, rate) once verified
+        self.trans = {}  # which transformation system -> (metric, rate) once verified
         self.n_oscillators = 0
         self.n_nodes = 0
 
@@ -240,15 +239,36 @@ class _DMPContext:
 
         self.n_nodes += 1
         kids = stored.get("children") or []
+        shared = ("shared", self.structure.A, self.tau)
         if isinstance(node, Modulated):
-            if stored.get("method") != "primitive:hierarchical_combination" or len(kids) != 2:
-                raise _Invalid("a primitive node's certificate has the wrong shape")
             label = f"{self.counter}:{node.primitive.name or node.primitive.kind}"
             self.counter += 1
-            self.transformation(kids[0])
-            phase = self.phase(node, kids[1], label)
+            own = self.dsys.retimed.get(label)
+            want = "retimed" if own is not None else "primitive"
+            if stored.get("method") != f"{want}:hierarchical_combination" or len(kids) != 2:
+                raise _Invalid(f"a primitive node's certificate has the wrong shape (leaf "
+                               f"{label} needs {want}:hierarchical_combination)")
+            trans = self.transformation(kids[0], shared)
             coupling = self.coupling(node)
-            phases, couplings = [phase], [coupling]
+            if own is None:
+                phases, couplings = [self.phase(node, kids[1], label)], [coupling]
+            else:
+                from dmp.certify import retimed_coupling
+
+                block = kids[1]
+                inner = block.get("children") or []
+                if block.get("method") != "primitive:hierarchical_combination" or \
+                        len(inner) != 2:
+                    raise _Invalid(f"leaf {label}'s own system has the wrong shape")
+                _sl, tau_l, coef = own
+                own_trans = self.transformation(inner[0], (label, self.structure.own_A[label],
+                                                           Fraction(float(tau_l))))
+                phase = self.phase(node, inner[1], label)
+                metric = self.hierarchical(block, [phase], [coupling], own_trans,
+                                           Fraction(float(tau_l)))
+                self.n_nodes += 1
+                phases = [(metric, _frac(block.get("rate")), phase[2], block.get("region"))]
+                couplings = [retimed_coupling(coupling, coef)]
         else:
             want = ("theorem:parallel_combination" if isinstance(node, Parallel) else
                     "theorem:time_varying_parallel_combination")
@@ -261,17 +281,18 @@ class _DMPContext:
                 p, c = self.node(child, kid)
                 phases += p
                 couplings += [f * x for x in c]
-        self.hierarchical(stored, phases, couplings)
+        self.hierarchical(stored, phases, couplings, self.trans["shared"], self.tau)
         return phases, couplings
 
-    def transformation(self, stored):
+    def transformation(self, stored, which):
+        """The stored transformation certificate re-proven on A (one per tau)."""
+        key, A, tau = which
         m, rate = _fmat(stored.get("metric")), _frac(stored.get("rate"))
-        if self.trans is not None:
-            if (m, rate) != self.trans:
-                raise _Invalid("two transformation-system certificates differ")
-            return
+        if key in self.trans:
+            if (m, rate) != self.trans[key]:
+                raise _Invalid("two certificates of one transformation system differ")
+            return self.trans[key]
         n = self.dsys.n_dims
-        A = self.structure.A  # the built graph's constant block, exactly
         if stored.get("region") != {"states": "all (y, z): the system is linear"}:
             raise _Invalid("transformation certificate region edited")
         if len(m) != 2 * n or not is_positive_definite(m):
@@ -286,9 +307,10 @@ class _DMPContext:
             raise _Invalid("the transformation system's metric does not prove its rate")
         _cond_at_least(stored, [(m, Fraction(1))], "transformation system")
         _cond_within(m, self.opts.cond_bound, "the transformation system's metric")
-        self.trans = (m, rate)
-        self.v.checks.append(f"transformation system: A^T M + M A <= -2*{float(rate):.6g} M "
-                             "exactly (rational LDL^T)")
+        self.trans[key] = (m, rate)
+        self.v.checks.append(f"transformation system (tau = {float(tau):.6g}): A^T M + M A "
+                             f"<= -2*{float(rate):.6g} M exactly (rational LDL^T)")
+        return self.trans[key]
 
     def phase(self, leaf, stored, label):
         p = leaf.primitive
@@ -338,14 +360,16 @@ class _DMPContext:
         # ||R|| may exceed 1 by the rotation tolerance: bounded exactly, as in the search
         return Fraction(float(leaf.scale)) * rotation_norm_bound(leaf.rotation) * b
 
-    def hierarchical(self, stored, phases, couplings):
+    def hierarchical(self, stored, phases, couplings, trans, tau):
+        """Re-prove a node: `trans` = (M_T, l1) driven by `phases` (metric, rate,
+        transverse, region) through `couplings`; returns the node's metric."""
         extra = stored.get("extra") or {}
         lam = _frac(stored.get("rate"))
         c = _frac(extra.get("block_weight"))
         k_stored = _frac(extra.get("coupling_bound"))
-        m_t, l1 = self.trans
+        m_t, l1 = trans
         l2 = min(r for _, r, _, _ in phases)
-        need = sum((x * x for x in couplings), Fraction(0)) / self.tau**2  # k^2, recomputed
+        need = sum((x * x for x in couplings), Fraction(0)) / tau**2  # k^2, recomputed
         # the minimum itself is proven only without coupling (independent parts)
         if not (0 < lam < min(l1, l2) or (need == 0 == k_stored and lam == min(l1, l2) > 0)):
             raise _Invalid(f"node rate {float(lam)} not in (0, min of its parts' rates)")
@@ -355,23 +379,36 @@ class _DMPContext:
             raise _Invalid("stored coupling bound is below the recomputed one")
         k2 = max(k_stored * k_stored, need)
         _, hi1 = eigen_bounds(m_t)
-        # the phase metric is the identity (lambda_min = 1)
-        if not (c > 0 and 4 * c * (l1 - lam) * (l2 - lam) >= hi1 * k2):
+        driver = _block_diagonal([m for m, _, _, _ in phases])
+        lo2, _ = eigen_bounds(driver)
+        if not lo2 > 0:
+            raise _Invalid("a part's metric is not positive definite")
+        if not (c > 0 and 4 * c * (l1 - lam) * (l2 - lam) * lo2 >= hi1 * k2):
             raise _Invalid("hierarchical condition 4 c (l1 - l)(l2 - l) >= k^2 fails")
-        n2 = sum(len(m) for m, _, _, _ in phases)
-        want = [row[:] + [Fraction(0)] * n2 for row in m_t]
-        for i in range(n2):
-            want.append([Fraction(0)] * len(m_t) + [c if j == i else Fraction(0)
-                                                    for j in range(n2)])
+        want = _block_diagonal([m_t, [[c * x for x in row] for row in driver]])
         if _fmat(stored.get("metric")) != want:
-            raise _Invalid("stored block metric is not diag(M_T, c I)")
+            raise _Invalid("stored block metric is not diag(M_T, c M_parts)")
         prop = "transverse_contraction" if any(t for _, _, t, _ in phases) else "contraction"
         if stored.get("property") != prop:
             raise _Invalid(f"stored property {stored.get('property')!r}, expected {prop!r}")
         region = {"transformation": "all (y, z): linear", "phases": [r for *_, r in phases]}
         if stored.get("region") != region:
             raise _Invalid("node region edited")
-        _cond_at_least(stored, [(m_t, Fraction(1)), ([[Fraction(1)]], c)], "node")
+        _cond_at_least(stored, [(m_t, Fraction(1))] + [(m, c) for m, _, _, _ in phases],
+                       "node")
+        return want
+
+
+def _block_diagonal(blocks):
+    n = sum(len(b) for b in blocks)
+    out = [[Fraction(0)] * n for _ in range(n)]
+    k = 0
+    for b in blocks:
+        for i, row in enumerate(b):
+            for j, x in enumerate(row):
+                out[k + i][k + j] = Fraction(x)
+        k += len(b)
+    return out
 
 
 def _cond_at_least(stored, blocks, what) -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from certificates.errors import InputError
 
-FORMAT, FORMAT_VERSION = "cdmp-certificate", 3
+FORMAT, FORMAT_VERSION = "cdmp-certificate", 4
 
 
 def jsonable(v):

@@ -155,12 +155,44 @@ def eigen_bounds(a: list[list[Fraction]], rel: float = 1e-6) -> tuple[Fraction, 
     """Rigorous bounds ``lo <= lambda_min(a)``, ``lambda_max(a) <= hi``.
 
     Float eigenvalues only propose the bounds; each is proven exactly
-    (``a - lo I`` and ``hi I - a`` positive definite) or pushed outwards.
+    (``a - lo I`` and ``hi I - a`` positive definite) or pushed outwards. A
+    block-diagonal matrix (after any symmetric permutation) is bounded block by block:
+    its spectrum is the union of theirs, and a block-diagonal metric of blocks on
+    very different scales (a composition's) has a condition number that no float
+    eigenvalue of the whole resolves.
 
     Parameters
     ----------
     a : nested lists of Fraction, shape (n, n), symmetric
     """
+    blocks = _diagonal_blocks(a)
+    if len(blocks) > 1:
+        bounds = [_eigen_bounds([[a[i][j] for j in b] for i in b], rel) for b in blocks]
+        return min(lo for lo, _ in bounds), max(hi for _, hi in bounds)
+    return _eigen_bounds(a, rel)
+
+
+def _diagonal_blocks(a) -> list[list[int]]:
+    """Index sets of the irreducible diagonal blocks of a symmetric matrix (the connected
+    components of its nonzero pattern)."""
+    n, seen, out = len(a), set(), []
+    for s in range(n):
+        if s in seen:
+            continue
+        comp, todo = [], [s]
+        seen.add(s)
+        while todo:
+            i = todo.pop()
+            comp.append(i)
+            for j in range(n):
+                if j not in seen and (a[i][j] != 0 or a[j][i] != 0):
+                    seen.add(j)
+                    todo.append(j)
+        out.append(sorted(comp))
+    return out
+
+
+def _eigen_bounds(a, rel):
     af = np.array([[to_float(v) for v in row] for row in a], float)
     if not np.all(np.isfinite(af)) or not np.all(np.abs(af) < 1e300):
         raise BeyondRange("a metric entry is beyond the float range (> 1e300)")

@@ -232,13 +232,13 @@ def certify(node, opts: Options | None = None, progress=None) -> Certificate:
     opts = opts or Options()
     node = as_node(node, "dmp.certify.certify")
     try:
-        alpha_z, beta_z, tau_demo = shared_constants(node)
+        alpha_z, beta_z = shared_constants(node)
         dsys = build(node)
     except InputError as err:
         return Certificate(property="contraction", status=NOT_CERTIFIED, region={},
                            reason=f"precondition failed: {err.expected}",
                            method="theorem:preconditions")
-    tau = transformation_tau(node, tau_demo)
+    tau = transformation_tau(node)
     structure = structure_checks(dsys)
     if isinstance(structure, str):
         return Certificate(property="contraction", status=NOT_CERTIFIED, region={},
@@ -256,7 +256,7 @@ def certify(node, opts: Options | None = None, progress=None) -> Certificate:
 
     try:
         cert = _node(node, trans, tau, opts, iter(range(10**9)), tick,
-                     structure.discrete_rates)
+                     structure.discrete_rates, dsys.retimed)
     except BeyondRange as err:
         return Certificate(property="contraction", status=NOT_CERTIFIED, region={},
                            reason=f"a bound of the proof is out of range: {err}",
@@ -265,7 +265,7 @@ def certify(node, opts: Options | None = None, progress=None) -> Certificate:
     return cert
 
 
-def _node(node, trans, tau, opts, counter, tick, rates):
+def _node(node, trans, tau, opts, counter, tick, rates, retimed):
     """Certificate of `node`: the transformation system driven by its leaves."""
     if isinstance(node, Modulated):
         idx = next(counter)
@@ -277,6 +277,8 @@ def _node(node, trans, tau, opts, counter, tick, rates):
             phase = rhythmic_phase_certificate(p.gamma, label, opts.annulus)
         coupling = leaf_coupling(node, opts)
         tick(idx + 1, label)
+        if label in retimed:
+            return _retimed_leaf(node, label, phase, coupling, trans, tau, opts, retimed[label])
         return _combine(trans, [phase], [coupling], tau, opts, "primitive", label, [phase])
     if isinstance(node, Parallel):
         rule, factors = "theorem:parallel_combination", [Fraction(w) for w in node.weights]
@@ -287,7 +289,7 @@ def _node(node, trans, tau, opts, counter, tick, rates):
         factors = [Fraction(1)] * len(node.nodes)
     else:
         raise TypeError(type(node).__name__)
-    kids = [_node(c, trans, tau, opts, counter, tick, rates) for c in node.nodes]
+    kids = [_node(c, trans, tau, opts, counter, tick, rates, retimed) for c in node.nodes]
     phases, couplings = [], []
     for kid, f in zip(kids, factors, strict=True):
         if not kid.certified:
@@ -296,6 +298,33 @@ def _node(node, trans, tau, opts, counter, tick, rates):
         phases.extend(kid.extra["phases"])
         couplings.extend(f * c for c in kid.extra["couplings"])
     return _combine(trans, phases, couplings, tau, opts, rule, rule.split(":")[1], kids)
+
+
+def retimed_coupling(coupling: Fraction, coef) -> Fraction:
+    """Bound of ``||d u_l / d(y_l, z_l, phase)||_2`` for a re-timed leaf's input to the
+    shared system, ``u_l = c_p p_l + c_y y_l + c_z z_l`` (`dmp.compose.retiming`):
+    ``||[c_y I, c_z I, c_p dp_l/dphase]|| <= sqrt(c_y^2 + c_z^2 + c_p^2 coupling^2)``,
+    with the coefficients the exact values of the graph's float constants."""
+    c_p, c_y, c_z = (_fraction(c) for c in coef)
+    return sqrt_up(c_y * c_y + c_z * c_z + c_p * c_p * coupling * coupling)
+
+
+def _retimed_leaf(leaf, label, phase, coupling, trans, tau, opts, own) -> Certificate:
+    """A leaf with its own transformation system (tau_l): that system driven by its phase
+    (the leaf's certificate as if alone), which drives the shared one (`retimed_coupling`)."""
+    _sl, tau_l, coef = own
+    p = leaf.primitive
+    trans_l = transformation_certificate(p.alpha_z, p.beta_z, tau_l, leaf.n_dims,
+                                         opts.cond_bound)
+    if not trans_l.certified:
+        return Certificate(property="contraction", status=NOT_CERTIFIED, region={},
+                           reason=f"leaf {label}'s own transformation system: {trans_l.reason}",
+                           children=[trans_l], method="retimed:hierarchical_combination")
+    block = _combine(trans_l, [phase], [coupling], tau_l, opts, "primitive", label, [phase])
+    if not block.certified:
+        return block
+    return _combine(trans, [block], [retimed_coupling(coupling, coef)], tau, opts, "retimed",
+                    label, [block])
 
 
 def _combine(trans, phases, couplings, tau, opts, method, label, children):
@@ -308,8 +337,9 @@ def _combine(trans, phases, couplings, tau, opts, method, label, children):
     k2 = sum((c * c for c in couplings), Fraction(0)) / (_fraction(tau) ** 2)
     k = sqrt_up(k2)
     cert = compose.hierarchical_combination(trans, block, k, rate_fraction=opts.rate_fraction)
-    cert.method = method if method != "primitive" else "primitive:hierarchical_combination"
-    cert.children = list(children) if method != "primitive" else [trans, *children]
+    leaf = method in ("primitive", "retimed")  # a leaf's node: the transformation system too
+    cert.method = f"{method}:hierarchical_combination" if leaf else method
+    cert.children = [trans, *children] if leaf else list(children)
     cert.extra.update({"label": label, "phases": phases, "couplings": couplings,
                        "coupling_bound": str(k)})
     cert.region = node_region(phases)

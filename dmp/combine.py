@@ -117,10 +117,10 @@ class Modulated(_Modulable):
     ``p' = a R p + alpha_z beta_z b``. Because the transformation system is linear,
     the movement it produces is exactly ``a R y + b`` (scale and rotation about
     the origin of the demo's frame, then the offset), started from the
-    transformed initial state. The time scale multiplies the canonical system's
-    tau by k (k > 1: k times slower); the transformation system keeps the demo's
-    tau (it is shared), so a time-scaled movement tracks its slowed input with a
-    small lag, measured in docs/dmp.md.
+    transformed initial state. The time scale multiplies the leaf's tau by k (k > 1:
+    k times slower), its canonical system's and the transformation system's that
+    reproduces it: the shared one when the tree's leaves share one tau, else the
+    leaf's own (`dmp.compose.retiming`), so the movement is exactly k times slower.
 
     Parameters
     ----------

@@ -42,6 +42,9 @@ class DMPSystem:
     unsubstituted : SX or None
         The vector field before that substitution (`dmp.structure.structure_checks`
         checks that it reads no oscillator state but through the symbols).
+    retimed : dict
+        label -> (slice, tau_l, coefficients) of each leaf with its own transformation
+        system (`retiming`); its states ``(y_l, z_l)`` come just before its phase.
     """
 
     system: System
@@ -53,6 +56,11 @@ class DMPSystem:
     leaves: list
     angle_reads: list = ()
     unsubstituted: object = None
+    retimed: dict = None  # label -> (slice of its (y_l, z_l), its tau, `retiming` coefficients)
+
+    def __post_init__(self):
+        if self.retimed is None:
+            object.__setattr__(self, "retimed", {})
 
     def positions(self, X: np.ndarray) -> np.ndarray:
         """y from states X of shape (T, n_states): shape (T, n)."""
@@ -62,38 +70,78 @@ class DMPSystem:
         return X[:, self.n_dims : 2 * self.n_dims] / self.tau
 
 
-def shared_constants(node) -> tuple[float, float, float]:
-    """(alpha_z, beta_z, tau) common to every leaf, else PreconditionError naming it.
+def shared_constants(node) -> tuple[float, float]:
+    """(alpha_z, beta_z) common to every leaf, else PreconditionError naming it.
 
-    One transformation system needs one set; mixing them would leave no common
-    metric for the combination (a precondition of every combination theorem).
+    One transformation system needs one pair: with another pair a leaf's input would
+    not make it reproduce that leaf's movement, and the combination theorems need one
+    metric. (tau may differ: every leaf is re-timed exactly, `retiming`.)
     """
     leaves = list(node.leaves())
     ref = leaves[0].primitive
     for lf in leaves[1:]:
         p = lf.primitive
-        for name in ("alpha_z", "beta_z", "tau"):
+        for name in ("alpha_z", "beta_z"):
             a, b = getattr(ref, name), getattr(p, name)
             if not math.isclose(a, b, rel_tol=1e-9, abs_tol=0.0):
                 raise PreconditionError("composition", name,
                                  f"primitives {ref.name or '#0'!r} and {p.name or '?'!r} must "
                                  f"share {name} to drive one transformation system, got "
                                  f"{a:g} and {b:g}")
-    return ref.alpha_z, ref.beta_z, ref.tau
+    return ref.alpha_z, ref.beta_z
 
 
-def transformation_tau(node, tau_demo: float) -> float:
+#: Leaves whose own tau is this close to the shared one drive it directly (as primitives of
+#: one demo duration always have).
+SAME_TAU = 1e-9
+
+
+def leaf_tau(leaf: Modulated) -> float:
+    """The leaf's own tau: its demo's, times its time scale (its phase's tau too)."""
+    return leaf.primitive.tau * leaf.time_scale
+
+
+def transformation_tau(node) -> float:
     """tau of the shared transformation system.
 
-    When every leaf has the same time scale k (always so for a single primitive),
-    the transformation system is slowed by k as well: the whole system is then the
-    original one in rescaled time, and the movement is exactly k times slower.
-    When leaves differ, no single k fits them all: the transformation system
-    keeps the demonstrations' tau and tracks each re-timed input with a lag
-    (measured in docs/dmp.md).
+    The first leaf's own tau when every leaf's is the same (always so for a single
+    primitive): the whole system is then the demo's in rescaled time, exactly k times
+    slower, and no leaf needs re-timing. Otherwise the smallest leaf tau (the fastest
+    leaf drives it directly; the others are re-timed, `retiming`).
     """
-    scales = {lf.time_scale for lf in node.leaves()}
-    return tau_demo * scales.pop() if len(scales) == 1 else tau_demo
+    taus = [leaf_tau(lf) for lf in node.leaves()]
+    if all(math.isclose(t, taus[0], rel_tol=SAME_TAU, abs_tol=0.0) for t in taus):
+        return taus[0]
+    return min(taus)
+
+
+def retiming(leaf: Modulated, tau: float) -> tuple[float, float, float] | None:
+    """How a leaf whose own tau differs from the shared `tau` drives the shared system.
+
+    The leaf runs its own transformation system ``tau_l dy_l = z_l``, ``tau_l dz_l =
+    -alpha_z beta_z y_l - alpha_z z_l + p_l`` (its movement, exactly as alone), and its
+    input to the shared one is ``L_tau[y_l] = tau^2 y_l'' + alpha_z tau y_l' +
+    alpha_z beta_z y_l``, which makes the shared system reproduce ``y_l`` whatever tau
+    is. With ``rho = tau / tau_l`` and ``y_l'' = (-alpha_z beta_z y_l - alpha_z z_l +
+    p_l)/tau_l^2``, ``y_l' = z_l/tau_l``:
+
+        u_l = rho^2 p_l + alpha_z beta_z (1 - rho^2) y_l + alpha_z (rho - rho^2) z_l.
+
+    Returns the three float coefficients (rho^2, alpha_z beta_z (1 - rho^2),
+    alpha_z (rho - rho^2)), which the graph holds as constants (so its Jacobian entries
+    are their exact values), or None when the leaf drives the shared system directly.
+    """
+    own = leaf_tau(leaf)
+    if math.isclose(own, tau, rel_tol=SAME_TAU, abs_tol=0.0):
+        return None
+    p = leaf.primitive
+    rho = tau / own
+    return rho * rho, p.alpha_z * p.beta_z * (1.0 - rho * rho), p.alpha_z * (rho - rho * rho)
+
+
+def retimed_labels(dsys) -> list[str]:
+    """Labels of the leaves of a built system that run their own transformation system."""
+    return list(dsys.retimed)
 
 
 def build(node, form: str = "rollout") -> DMPSystem:
@@ -110,14 +158,14 @@ def build(node, form: str = "rollout") -> DMPSystem:
     if form not in ("rollout", "interval"):
         raise ValueError(f"unknown form {form!r}")
     node = as_node(node, "dmp.build")
-    alpha_z, beta_z, tau_demo = shared_constants(node)
-    tau = transformation_tau(node, tau_demo)
+    alpha_z, beta_z = shared_constants(node)
+    tau = transformation_tau(node)
     n = node.n_dims
     t = ca.SX.sym("t")
     y, z = ca.SX.sym("y", n), ca.SX.sym("z", n)
     names = [f"y{i + 1}" for i in range(n)] + [f"z{i + 1}" for i in range(n)]
     blocks = {"y": slice(0, n), "z": slice(n, 2 * n)}
-    ctx = _Context(t, names, blocks, 2 * n, form, alpha_z * beta_z)
+    ctx = _Context(t, names, blocks, 2 * n, form, alpha_z * beta_z, tau)
     u = _input(node, ctx, start=0.0)
     x = ca.vertcat(y, z, *ctx.phases)
     f = ca.vertcat(z / tau, (-alpha_z * beta_z * y - alpha_z * z + u) / tau, *ctx.rates)
@@ -131,16 +179,46 @@ def build(node, form: str = "rollout") -> DMPSystem:
             "beta_z": beta_z, "leaves": [lf[0] for lf in ctx.leaves], "form": form}
     system = System(x=x, f=f, t=t, names=tuple(names), blocks=blocks, info=info)
     return DMPSystem(system, x0, n, tau, alpha_z, beta_z, ctx.leaves, ctx.angle_reads,
-                     f_pre if ctx.angle_reads else None)
+                     f_pre if ctx.angle_reads else None, ctx.retimed)
 
 
 class _Context:
-    def __init__(self, t, names, blocks, start, form="rollout", az_bz=1.0):
+    def __init__(self, t, names, blocks, start, form="rollout", az_bz=1.0, tau=1.0):
         self.t, self.names, self.blocks, self.next = t, names, blocks, start
         self.az_bz = az_bz  # a group's offset b enters as the constant input az_bz b
+        self.tau = tau  # the shared transformation system's
+        self.retimed = {}
         self.phases, self.rates, self.phase0, self.leaves = [], [], [], []
         self.form = form
         self.angle_reads = []
+
+    def own_transformation(self, leaf: Modulated, start: float, coef):
+        """States (y_l, z_l) of a re-timed leaf's own transformation system, placed just
+        before its phase; returns the map from the leaf's input p_l to its input to the
+        shared system (`retiming`)."""
+        n, label = leaf.n_dims, f"{len(self.leaves)}:{leaf.primitive.name or leaf.primitive.kind}"
+        p = leaf.primitive
+        tau_l = leaf_tau(leaf)
+        yl, zl = ca.SX.sym(f"own{len(self.leaves)}_y", n), ca.SX.sym(f"own{len(self.leaves)}_z", n)
+        y0, z0 = _initial(leaf, tau_l, 1.0, start - leaf.t_offset)
+        sl = slice(self.next, self.next + 2 * n)
+        self.names.extend([f"{label}.y{i + 1}" for i in range(n)] +
+                          [f"{label}.z{i + 1}" for i in range(n)])
+        self.blocks[f"{label}.own"] = sl
+        self.phases.append(ca.vertcat(yl, zl))
+        self.phase0.append(np.concatenate([y0, z0]))
+        self.next += 2 * n
+        self.retimed[label] = (sl, tau_l, coef)
+        c_p, c_y, c_z = coef
+        rates_at = len(self.rates)
+        self.rates.append(None)  # filled when p_l is known
+
+        def drive(p_l):
+            self.rates[rates_at] = ca.vertcat(
+                zl / tau_l, (-p.alpha_z * p.beta_z * yl - p.alpha_z * zl + p_l) / tau_l)
+            return c_p * p_l + c_y * yl + c_z * zl
+
+        return drive
 
     def new_phase(self, leaf: Modulated, start: float):
         """The leaf's canonical state; returns what its features are evaluated at."""
@@ -183,7 +261,13 @@ def _input(node, ctx: _Context, start: float) -> ca.SX:
     if isinstance(node, Modulated):
         form = "unit" if ctx.form == "rollout" and node.primitive.kind == "rhythmic" else \
             ctx.form
-        return node.input(ctx.new_phase(node, start), form)
+        coef = retiming(node, ctx.tau)
+        if coef is not None and ctx.form != "rollout":
+            raise PreconditionError("composition", "time_scale", "re-timed leaves (their own "
+                                    "transformation systems) have no interval form")
+        own = ctx.own_transformation(node, start, coef) if coef is not None else None
+        p = node.input(ctx.new_phase(node, start), form)
+        return p if own is None else own(p)
     b = group_offset(node)
     total = ca.SX.zeros(node.n_dims) if b is None else ctx.az_bz * ca.DM(b)
     if isinstance(node, Parallel):

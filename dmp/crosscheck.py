@@ -199,7 +199,14 @@ def beyond(node) -> str | None:
     basis: measured (docs/certify.md), one letter at N = 50 needs 16 000 cell
     evaluations (minutes), two phases at N = 5 need 8 000, at N = 10 more than 12 000.
     """
+    from dmp.compose import retiming, transformation_tau
+
     leaves = list(node.leaves())
+    tau = transformation_tau(node)
+    if any(retiming(leaf, tau) is not None for leaf in leaves):
+        return ("leaves of different tau (time scales or demo durations) run their own "
+                "transformation systems (dmp.compose.retiming), which the interval form of the "
+                "monolithic proof does not write")
     discrete = [leaf for leaf in leaves if leaf.primitive.kind == "discrete"]
     n = max((leaf.primitive.n_basis for leaf in discrete), default=0)
     coupled = len(discrete) + (1 if len(leaves) > len(discrete) and discrete else 0)

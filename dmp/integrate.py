@@ -142,6 +142,23 @@ def default_duration(node) -> float:
     return end
 
 
+#: RK4 is stable on the negative real axis for |lambda dt| < 2.785; kept below with a margin
+RK4_REAL_LIMIT = 2.5
+
+
+def _check_step(node, dt: float) -> None:
+    """Refuse a step that makes RK4 unstable on the fastest transformation system: its
+    double eigenvalue is ``-alpha_z / (2 tau)`` (critical damping), the stiffest of a tree
+    (phases and oscillator radii are far slower)."""
+    from dmp.compose import leaf_tau
+
+    worst = max(lf.primitive.alpha_z / (2 * leaf_tau(lf)) for lf in node.leaves())
+    if dt * worst > RK4_REAL_LIMIT:
+        raise InputError("rollout", "dt", f"expected a step below {RK4_REAL_LIMIT / worst:.3g} "
+                         f"s: the fastest transformation system (eigenvalue -{worst:.4g}/s) "
+                         f"makes RK4 unstable at dt = {dt:g}")
+
+
 def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
             compiled: bool = True) -> Trajectory:
     """Integrate a node (or a built `DMPSystem`) with fixed-step RK4, certificate or not.
@@ -170,6 +187,8 @@ def rollout(node, dt: float = 1e-3, t_end: float | None = None, *,
     for name, v in (("dt", dt), ("t_end", t_end)):
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
             raise InputError("rollout", name, f"expected a number > 0, got {v!r}")
+    if not isinstance(node, DMPSystem):
+        _check_step(node, dt)
     n_steps = max(1, round(t_end / dt))
     if n_steps > 50_000_000:
         raise InputError("rollout", "t_end", f"expected at most 5e7 steps, got {n_steps}")
@@ -198,9 +217,17 @@ _open_memo: OrderedDict = OrderedDict()
 
 def _open_loop_applies(node) -> bool:
     # load() is None without a compiler, too; the kernel sums leaf inputs only, so a group's
-    # offset (a constant input of its own) takes the default path
+    # offset (a constant input of its own) takes the default path, as do re-timed leaves
+    # (their own transformation systems are states of the graph)
     return isinstance(node, Modulated | Parallel | Sequence) and not _has_group_offset(node) \
-        and forcing_kernel.load() is not None
+        and not _has_retimed_leaf(node) and forcing_kernel.load() is not None
+
+
+def _has_retimed_leaf(node) -> bool:
+    from dmp.compose import retiming, transformation_tau
+
+    tau = transformation_tau(node)
+    return any(retiming(lf, tau) is not None for lf in node.leaves())
 
 
 def _has_group_offset(node) -> bool:

@@ -166,8 +166,8 @@ class OpenLoopRollout:
     def __init__(self, node, dt: float, n_steps: int, full: bool = False):
         from dmp.compose import _initial, shared_constants, transformation_tau
 
-        alpha_z, beta_z, tau_demo = shared_constants(node)
-        self.tau = tau = transformation_tau(node, tau_demo)
+        alpha_z, beta_z = shared_constants(node)
+        self.tau = tau = transformation_tau(node)
         self.n, self.n_steps, self.dt, self.full = node.n_dims, int(n_steps), float(dt), full
         t = ca.SX.sym("t")
         self.terms = leaf_terms(node, t)

@@ -25,11 +25,14 @@ class Structure:
     A : the constant (y, z) Jacobian block, exactly (the Jacobian of the proven
         one-dimensional system's graph with its float constants unfolded)
     discrete_rates : leaf label -> ``-d(ds/dt)/ds`` (exact rational of the graph's float)
+    own_A : leaf label -> the constant Jacobian block of a re-timed leaf's own
+        transformation system (`dmp.compose.retiming`), exactly, as A
     """
 
     checks: list
     A: list
     discrete_rates: dict
+    own_A: dict = None  # label -> a re-timed leaf's own transformation block, exactly
 
 
 def transformation_1d(alpha_z: float, beta_z: float, tau: float) -> System:
@@ -60,34 +63,37 @@ def structure_checks(dsys) -> Structure | str:
         return "the vector field holds a non-finite constant (an input beyond the float range)"
     J = sysm.jacobian()
     yz = slice(0, 2 * n)
-    Jyz = J[yz, yz]
-    if not Jyz.is_constant():
-        return "the transformation block of the Jacobian is not constant"
-    one_d = transformation_1d(dsys.alpha_z, dsys.beta_z, dsys.tau)
-    one = one_d.jacobian()
-    if not one.is_constant():
-        return "the one-dimensional transformation system is not linear"
-    # exactly, from the graph with its constants unfolded (CasADi's Jacobian holds
-    # alpha_z beta_z / tau rounded once more than the system computes it)
-    a1_exact = exact_jacobian(one_d)
-    if a1_exact is None:
-        return "the one-dimensional transformation system has no exact Jacobian"
-    a1 = np.asarray(ca.DM(one))
-    got = np.asarray(ca.DM(Jyz))
-    want = np.zeros((2 * n, 2 * n))
-    for d in range(n):
-        for i in range(2):
-            for j in range(2):
-                want[i * n + d, j * n + d] = a1[i, j]
-    if not np.array_equal(got, want):
-        return "the transformation block differs from the proven one-dimensional system"
+    A = _transformation_block(J, yz, n, dsys.alpha_z, dsys.beta_z, dsys.tau)
+    if isinstance(A, str):
+        return A
+    own_A, own_slices = {}, [own[0] for own in dsys.retimed.values()]
+    for label, (sl, tau_l, _coef) in dsys.retimed.items():
+        leaf = next(lf for lab, lf, *_ in dsys.leaves if lab == label)
+        a_l = _transformation_block(J, sl, n, leaf.primitive.alpha_z, leaf.primitive.beta_z,
+                                    tau_l)
+        if isinstance(a_l, str):
+            return f"leaf {label}'s own transformation system: {a_l}"
+        own_A[label] = a_l
+        phase_sl = next(psl for lab, _, psl, _ in dsys.leaves if lab == label)
+        others = [yz] + [o for o in own_slices if o != sl] + \
+            [psl for lab, _, psl, _ in dsys.leaves if lab != label]
+        for o in others:
+            if ca.depends_on(sysm.f[sl], sysm.x[o]):
+                return (f"leaf {label}'s own transformation system reads a state other than "
+                        "its own and its phase")
+        # what the shared system reads of it enters linearly: a Jacobian free of the state
+        if ca.depends_on(J[yz, sl], sysm.x):
+            return f"the shared system reads leaf {label}'s own transformation nonlinearly"
+        if phase_sl.start != sl.stop:  # the certificate's block order
+            return f"leaf {label}'s own transformation states do not precede its phase"
     rates = {}
     for label, leaf, sl, _start in dsys.leaves:
         rows = J[sl, :]
         for lab2, _, sl2, _ in dsys.leaves:
             if lab2 != label and ca.depends_on(sysm.f[sl], sysm.x[sl2]):
                 return f"canonical system {label} depends on {lab2}"
-        if ca.depends_on(sysm.f[sl], sysm.x[yz]):
+        if ca.depends_on(sysm.f[sl], sysm.x[yz]) or \
+                any(ca.depends_on(sysm.f[sl], sysm.x[o]) for o in own_slices):
             return f"canonical system {label} depends on the transformation state"
         prim = leaf.primitive
         if prim.kind == "rhythmic":
@@ -117,12 +123,43 @@ def structure_checks(dsys) -> Structure | str:
               "form; the rest of the system reads each oscillator only through its unit "
               "vector (x1, x2)/r (graph identical to it), which does not change with the "
               "radius: zero coupling from the radius"]
+    if own_A:
+        checks.append(f"{len(own_A)} re-timed leaf(s): own transformation block constant and "
+                      "equal, float for float, to the proven system at its tau; it reads only "
+                      "its own state and its phase; the shared system reads it linearly")
+    return Structure(checks, A, rates, own_A)
+
+
+def _transformation_block(J, sl, n, alpha_z, beta_z, tau):
+    """The exact constant Jacobian block ``J[sl, sl]`` of a transformation system, if it is,
+    float for float, ``I_n (x)`` the Jacobian of `transformation_1d`; else why not."""
+    Jyz = J[sl, sl]
+    if not Jyz.is_constant():
+        return "the transformation block of the Jacobian is not constant"
+    one_d = transformation_1d(alpha_z, beta_z, tau)
+    one = one_d.jacobian()
+    if not one.is_constant():
+        return "the one-dimensional transformation system is not linear"
+    # exactly, from the graph with its constants unfolded (CasADi's Jacobian holds
+    # alpha_z beta_z / tau rounded once more than the system computes it)
+    a1_exact = exact_jacobian(one_d)
+    if a1_exact is None:
+        return "the one-dimensional transformation system has no exact Jacobian"
+    a1 = np.asarray(ca.DM(one))
+    got = np.asarray(ca.DM(Jyz))
+    want = np.zeros((2 * n, 2 * n))
+    for d in range(n):
+        for i in range(2):
+            for j in range(2):
+                want[i * n + d, j * n + d] = a1[i, j]
+    if not np.array_equal(got, want):
+        return "the transformation block differs from the proven one-dimensional system"
     A = [[Fraction(0)] * (2 * n) for _ in range(2 * n)]
     for d in range(n):
         for i in range(2):
             for j in range(2):
                 A[i * n + d][j * n + d] = a1_exact[i][j]
-    return Structure(checks, A, rates)
+    return A
 
 
 def _reads_angle_only(dsys, label, sl) -> str | None:

@@ -92,9 +92,8 @@ def test_combination_preconditions(prims, demos):
     with pytest.raises(InputError, match="t1 <= t2 <= t3 <= t4"):
         dmp.sequence([A], [0.0], [(0.0, 2.0, 1.0, 3.0)])
     t, y = demos["A"]
-    slow = dmp.learn(t * 2, y)  # another tau: cannot share the transformation system
-    with pytest.raises(InputError, match="share tau"):
-        dmp.build(dmp.parallel([A, slow.modulate()], [0.5, 0.5]))
+    slow = dmp.learn(t * 2, y)  # another tau: re-timed with its own transformation system
+    assert len(dmp.build(dmp.parallel([A, slow.modulate()], [0.5, 0.5])).retimed) == 1
     other = dmp.learn(t, y, alpha_z=50.0, beta_z=12.5)
     with pytest.raises(InputError, match="share alpha_z"):
         dmp.build(dmp.parallel([A, other.modulate()], [0.5, 0.5]))

@@ -59,19 +59,16 @@ def test_time_scale_rhythmic(demos, prims, k):
     assert np.abs(traj.y[late] - ref).max() / extent(demos, "heart") < 5e-4
 
 
-@pytest.mark.parametrize("k,bound", [(0.5, 0.25), (2.0, 0.2), (6.0, 0.3)])
-def test_mixed_time_scales_track_with_bounded_lag(demos, prims, k, bound):
-    """Leaves with different time scales share the demo's tau: a measured lag.
-
-    The bound is the tracking error of the shared-transformation design (see
-    docs/dmp.md); the test guards against regressions, and checks the lag is
-    really there (above 1 %), so that the documentation stays true.
-    """
+@pytest.mark.parametrize("k", [0.5, 2.0, 6.0])
+def test_mixed_time_scales_are_exact(demos, prims, k):
+    """A leaf re-timed by k next to a leaf of another tau reproduces its re-timed demo to the
+    fit error (docs/dmp.md "Measured accuracy": 4.5e-5 to 5.1e-5 of the extent, the leaf
+    alone 4.8e-5; it was 12-22 % when one transformation system kept the demo's tau)."""
     a, h = prims["A"], prims["heart"]
     node = dmp.parallel([a.modulate(time_scale=k), h.modulate()], [1.0, 0.0])
     traj = dmp.rollout(node, dt=1e-3, t_end=k)
     err = np.abs(traj.y - demo_at(demos, "A", traj.t / k)).max() / extent(demos, "A")
-    assert 0.01 < err < bound
+    assert err < 1e-4
 
 
 def test_invalid_modulations_are_rejected(prims):

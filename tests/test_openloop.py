@@ -56,9 +56,20 @@ def _trees(p):
             [(0, 0, 1.2, 1.5), (1.2, 1.5, 2.7, 3.0), (2.7, 3.0, inf, inf)]),
         "sequence of parallels, step windows": dmp.sequence(
             [p["A"].modulate(), dmp.parallel([p["B"].modulate(), p["eight"].modulate(
-                scale=0.3, time_scale=0.25)], [1.0, 1.0])], [0.0, 1.0],
+                scale=0.3)], [1.0, 1.0])], [0.0, 1.0],
             [(0, 0, 1.0, 1.0), (1.0, 1.0, inf, inf)]),
     }
+
+
+def test_retimed_leaves_take_the_closed_loop(prims, monkeypatch):
+    """A leaf of another tau runs its own transformation system, a state of the graph the
+    kernel does not step: such trees take the closed loop (`dmp.compose.retiming`)."""
+    node = dmp.parallel([prims["B"].modulate(), prims["eight"].modulate(scale=0.3,
+                                                                        time_scale=0.25)],
+                        [1.0, 1.0])
+    fast, ref, used = _both(node, monkeypatch)
+    assert used == 0
+    assert np.array_equal(fast.x, ref.x)
 
 
 @pytest.mark.parametrize("which", ["delayed leaf", "parallel letter + heart",

@@ -229,7 +229,7 @@ def test_bad_certificate_files_exit_2(tmp_path, capsys, content, fragment):
 
 def test_written_certificates_match_the_json_schema(dmp_cert, general_cert, tmp_path):
     import jsonschema
-    schema = json.loads((ROOT / "certificates/schema/certificate-v3.json").read_text())
+    schema = json.loads((ROOT / "certificates/schema/certificate-v4.json").read_text())
     jsonschema.Draft202012Validator.check_schema(schema)
     for d in (dmp_cert, general_cert):
         jsonschema.validate(json.loads((d / "cert.json").read_text()), schema)

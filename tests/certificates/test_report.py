@@ -131,7 +131,7 @@ def _write(tmp_path, name, text):
     p.write_text(text)
     return p
 
-HEAD = '{"format": "cdmp-certificate", "version": 3, "kind": "dmp", '
+HEAD = '{"format": "cdmp-certificate", "version": 4, "kind": "dmp", '
 
 BAD = {
     "missing file": (None, "file not found"),

@@ -129,7 +129,7 @@ def test_refusals_name_the_reason(small):
     two_periods = dmp.parallel([small["circle"].modulate(),
                                 small["heart"].modulate(time_scale=2.0)], [0.5, 0.5])
     r = monolithic_crosscheck(two_periods)
-    assert not r.agrees and "different periods" in r.reason
+    assert not r.agrees and "their own transformation systems" in r.reason
 
 
 def _combination(tiny, which):

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from fractions import Fraction as Fr
 
+import json
+
 import numpy as np
 import pytest
 
@@ -165,10 +167,12 @@ def test_a_unit_vector_that_is_not_one_is_not_certified(prims, monkeypatch):
 
 def test_precondition_failure_names_primitives_and_values(demos, prims):
     t, y = demos["A"]
-    slow = dmp.learn(2 * t, y, name="slowA")
-    cert = certify(dmp.parallel([prims["A"].modulate(), slow.modulate()], [0.5, 0.5]))
+    other = dmp.learn(t, y, alpha_z=50.0, beta_z=12.5, name="softA")
+    cert = certify(dmp.parallel([prims["A"].modulate(), other.modulate()], [0.5, 0.5]))
     assert not cert.certified
-    assert "tau" in cert.reason and "'A'" in cert.reason and "'slowA'" in cert.reason
+    assert "alpha_z" in cert.reason and "'A'" in cert.reason and "'softA'" in cert.reason
+    slow = dmp.learn(2 * t, y, name="slowA")  # another demo duration combines (re-timed)
+    assert certify(dmp.parallel([prims["A"].modulate(), slow.modulate()], [0.5, 0.5])).certified
 
 
 @pytest.mark.parametrize("spec", ["reach_A.yaml", "sequence_RAL.yaml"])
@@ -187,16 +191,18 @@ def test_cli_verify_dmp_spec(capsys, spec):
 def test_cli_verify_dmp_precondition_exit_1(tmp_path, capsys, demos):
     from conftest import DEMOS
 
-    t, y = demos["A"]
-    np.savetxt(tmp_path / "slow.csv", np.column_stack([2 * t, y]), delimiter=",",
-               header="t,y1,y2", comments="")
     spec = tmp_path / "s.yaml"
     spec.write_text(f"primitives:\n  A: {{kind: discrete, demo: {DEMOS}/A.csv}}\n"
-                    f"  S: {{kind: discrete, demo: slow.csv}}\n"
+                    f"  S: {{kind: discrete, demo: {DEMOS}/B.csv}}\n"
+                    "dmp: {alpha_z: 100}\n"
                     "plan:\n  parallel:\n    - {primitive: A}\n    - {primitive: S}\n")
+    # one dmp block for the spec: gains that differ come from a primitive file
+    other = dmp.learn(*demos["B"], alpha_z=50.0, beta_z=12.5, name="S")
+    (tmp_path / "S.json").write_text(json.dumps(other.to_dict()))
+    spec.write_text(spec.read_text().replace(f"demo: {DEMOS}/B.csv", "learned: S.json"))
     code = main(["verify", str(spec)])
     out = capsys.readouterr().out
-    assert code == 1 and "precondition failed" in out and "tau" in out
+    assert code == 1 and "precondition failed" in out and "alpha_z" in out
 
 
 def test_certify_reports_progress_per_primitive(prims):
