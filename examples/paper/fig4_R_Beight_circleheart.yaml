@@ -11,14 +11,14 @@ plan:
   sequence:
   - primitive: R
     t_offset: 0.0
-    window: [0.0, 0.0, 1.2, 1.5]
+    window: [0.0, 0.0, 0.87, 1.07]
   - parallel:
     - primitive: B
       offset: [9, 0]
       weight: 1.0
     - {primitive: eight, scale: 0.3, time_scale: 0.25, weight: 1.0}
-    t_offset: 1.5
-    window: [1.2, 1.5, 2.7, 3.0]
+    t_offset: 0.97
+    window: [0.87, 1.07, 4.399, 4.599]
   - parallel:
     - primitive: circle
       scale: 0.5
@@ -26,6 +26,6 @@ plan:
       offset: [24, 5]
       weight: 1.0
     - {primitive: heart, scale: 0.08, time_scale: 0.25, weight: 1.0}
-    t_offset: 3.0
-    window: [2.7, 3.0, .inf, .inf]
-rollout: {dt: 0.001, t_end: 10.853981633974483}
+    t_offset: 4.499
+    window: [4.399, 4.599, .inf, .inf]
+rollout: {dt: 0.001, t_end: 12.352981633974483}
