@@ -11,7 +11,8 @@ from dmp.integrate import Trajectory
 from dmp.learn import learn
 from dmp.primitive import Primitive
 from dmp.run import UncertifiedError, UncertifiedWarning, rollout
+from dmp.runner import Runner
 
-__all__ = ["DMPSystem", "Modulated", "Parallel", "Primitive", "Sequence", "Trajectory",
-           "UncertifiedError", "UncertifiedWarning", "build", "learn", "parallel", "rollout",
-           "rotation_2d", "sequence", "window"]
+__all__ = ["DMPSystem", "Modulated", "Parallel", "Primitive", "Runner", "Sequence",
+           "Trajectory", "UncertifiedError", "UncertifiedWarning", "build", "learn", "parallel",
+           "rollout", "rotation_2d", "sequence", "window"]
