@@ -248,12 +248,12 @@ class _DMPContext:
             if stored.get("method") != f"{want}:hierarchical_combination" or len(kids) != 2:
                 raise _Invalid(f"a primitive node's certificate has the wrong shape (leaf "
                                f"{label} needs {want}:hierarchical_combination)")
-            trans = self.transformation(kids[0], shared)
+            self.transformation(kids[0], shared)
             coupling = self.coupling(node)
             if own is None:
                 phases, couplings = [self.phase(node, kids[1], label)], [coupling]
             else:
-                from dmp.certify import retimed_coupling
+                from dmp.coupling import retimed_coupling
 
                 block = kids[1]
                 inner = block.get("children") or []

@@ -81,6 +81,8 @@ def verify_dmp_spec(path: Path, args) -> int:
     cert_ok = doc["status"] == "certified"
     if cert_ok and cert.property == "transverse_contraction":  # paper Remark 1
         summary["periodic"] = periodic_promise(spec.plan, cert, system).to_json()
+    if cert_ok:  # issue #17: the guarantee in the movement's own units
+        summary["envelopes"] = {"push": _push_envelope(system, opts).to_json()}
     if args.output:
         write_text_atomic(args.output, json.dumps(doc, indent=1) + "\n")
     if args.report:
@@ -92,6 +94,8 @@ def verify_dmp_spec(path: Path, args) -> int:
     else:
         print(_headline(summary))
         if cert_ok:
+            if "envelopes" in summary:
+                print("  push: " + _push_envelope(system, opts).text())
             print("  promise: " + promise_text(cert.property, float(cert.rate), cert.cond,
                                                dmp=True))
             if _has_sequence(spec.plan):
@@ -105,6 +109,15 @@ def verify_dmp_spec(path: Path, args) -> int:
         if "cross_check" in summary:
             _print_cross_check(summary["cross_check"])
     return 0 if summary["ok"] else 1
+
+
+def _push_envelope(system, opts):
+    from dmp.certify import transformation_certificate
+    from dmp.envelope import push_envelope
+
+    trans = transformation_certificate(system.alpha_z, system.beta_z, system.tau,
+                                       system.n_dims, opts.cond_bound)
+    return push_envelope(system.alpha_z, system.beta_z, system.tau, trans)
 
 
 def _has_sequence(node) -> bool:
@@ -163,8 +176,8 @@ def _strip(doc):
 
 def _headline(s) -> str:
     text = f"{s['spec']}: {s['status']} ({s['property']})"
-    if s["rate"] is not None:
-        text += f", rate {s['rate']:.6g}, cond(M) <= {s['cond']:.3g}"
+    if s["rate"] is not None:  # cond(M) is in the promise line (#17: not the headline)
+        text += f", rate {s['rate']:.6g}"
     return text
 
 

@@ -41,7 +41,7 @@ from contraction.region import Box
 from dmp import cache
 from dmp.combine import Modulated, Parallel, Sequence, as_node
 from dmp.compose import build, shared_constants, transformation_tau
-from dmp.coupling import discrete_coupling_bound, rotation_norm_bound
+from dmp.coupling import discrete_coupling_bound, retimed_coupling, rotation_norm_bound
 from dmp.options import Options, annulus_of
 from dmp.structure import (
     OSCILLATOR_METHOD,
@@ -298,15 +298,6 @@ def _node(node, trans, tau, opts, counter, tick, rates, retimed):
         phases.extend(kid.extra["phases"])
         couplings.extend(f * c for c in kid.extra["couplings"])
     return _combine(trans, phases, couplings, tau, opts, rule, rule.split(":")[1], kids)
-
-
-def retimed_coupling(coupling: Fraction, coef) -> Fraction:
-    """Bound of ``||d u_l / d(y_l, z_l, phase)||_2`` for a re-timed leaf's input to the
-    shared system, ``u_l = c_p p_l + c_y y_l + c_z z_l`` (`dmp.compose.retiming`):
-    ``||[c_y I, c_z I, c_p dp_l/dphase]|| <= sqrt(c_y^2 + c_z^2 + c_p^2 coupling^2)``,
-    with the coefficients the exact values of the graph's float constants."""
-    c_p, c_y, c_z = (_fraction(c) for c in coef)
-    return sqrt_up(c_y * c_y + c_z * c_z + c_p * c_p * coupling * coupling)
 
 
 def _retimed_leaf(leaf, label, phase, coupling, trans, tau, opts, own) -> Certificate:

@@ -248,3 +248,15 @@ def rotation_norm_bound(R) -> Fraction:
     g = [[sum(r[k][i] * r[k][j] for k in range(n)) for j in range(n)] for i in range(n)]
     bound2 = max(sum(abs(v) for v in row) for row in g)
     return Fraction(1) if bound2 <= 1 else sqrt_up(bound2)
+
+
+def retimed_coupling(coupling: Fraction, coef) -> Fraction:
+    """Bound of ``||d u_l / d(y_l, z_l, phase)||_2`` for a re-timed leaf's input to the
+    shared system, ``u_l = c_p p_l + c_y y_l + c_z z_l`` (`dmp.compose.retiming`):
+    ``||[c_y I, c_z I, c_p dp_l/dphase]|| <= sqrt(c_y^2 + c_z^2 + c_p^2 coupling^2)``
+    (the squared norm of a block row is at most the sum of its blocks'), with the
+    coefficients the exact values of the graph's float constants."""
+    c_p, c_y, c_z = (Fraction(float(c)) for c in coef)
+    coupling = Fraction(coupling)
+    return sqrt_up(c_y * c_y + c_z * c_z + c_p * c_p * coupling * coupling)
+

@@ -27,8 +27,9 @@ def dmp_cert(tmp_path_factory):
     (d / "spec.yaml").write_text(
         "primitives:\n  A: {kind: discrete, demo: A.csv}\n"
         "  circle: {kind: rhythmic, demo: circle.csv}\n"
-        "plan:\n  parallel:\n    - {primitive: A, weight: 0.7, scale: 0.5}\n"
-        "    - {primitive: circle, weight: 0.3, time_scale: 2.0}\n")
+        "plan:\n  parallel:\n    - {primitive: A, weight: 0.7, scale: 0.5, time_scale: 2.0}\n"
+        "    - {primitive: circle, weight: 0.3, time_scale: 2.0}\n")  # one tau: not re-timed
+    # (tampering with a re-timed leaf: tests/compose/test_retiming.py)
     assert main(["verify", str(d / "spec.yaml"), "-o", str(d / "cert.json")]) == 0
     return d
 

@@ -202,7 +202,9 @@ def test_output_certificate_file(main, capsys, fake, tmp_path):
     out = tmp_path / "out" / "cert.json"
     assert main(["verify", str(spec), "-o", str(out)]) == 0
     doc = json.loads(out.read_text())
-    assert doc["format"] == "cdmp-certificate" and doc["version"] == 3
+    from certificates.output import FORMAT_VERSION
+
+    assert doc["format"] == "cdmp-certificate" and doc["version"] == FORMAT_VERSION == 4
     assert doc["spec"] == str(spec)
     assert doc["spec_sha256"] == hashlib.sha256(spec.read_bytes()).hexdigest()
     assert doc["system_hash"] == load_general_spec(spec).system.hash()

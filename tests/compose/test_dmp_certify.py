@@ -3,9 +3,8 @@ the real composed system at sampled states and times (evidence, independent of t
 
 from __future__ import annotations
 
-from fractions import Fraction as Fr
-
 import json
+from fractions import Fraction as Fr
 
 import numpy as np
 import pytest
