@@ -112,6 +112,44 @@ def _prepared(node, dt: float, compiled: bool):
     return hit
 
 
+#: The step through one pointer: ``s = {f, arg tables (2), res tables (2), iw, w, current}``
+#: calls the compiled step ``f`` from the current buffer into the other and flips it. A
+#: ctypes call costs per argument: this one costs 0.45 us less than f's five (measured at
+#: (6, 30): 2.95 against 3.39 us with the step itself, docs/performance.md).
+_TRAMPOLINE = r"""
+#include <stdint.h>
+typedef int (*casadi_fn)(const double **, double **, long long *, double *, int);
+int cdmp_runner_step(intptr_t *s) {
+    intptr_t c = s[7];
+    int r = ((casadi_fn)s[0])((const double **)s[1 + c], (double **)s[3 + c],
+                              (long long *)s[5], (double *)s[6], 0);
+    if (!r) s[7] = 1 - c;
+    return r;
+}
+"""
+_tramp_lock = threading.Lock()
+_tramp_cache: list = []
+
+
+def _trampoline():
+    """The compiled `_TRAMPOLINE` (built once per machine, loaded once per process), or None
+    (no compiler, a compiler that rejects it, or pointers that are not 64-bit)."""
+    with _tramp_lock:
+        if not _tramp_cache:
+            fn = None
+            if ctypes.sizeof(ctypes.c_void_p) == 8:
+                try:
+                    path = codegen.source_library_path("cdmp_runner_step", _TRAMPOLINE,
+                                                       codegen.PORTABLE_FLAGS)
+                except codegen.CompileError:
+                    path = None
+                if path is not None:
+                    fn = ctypes.CDLL(str(path)).cdmp_runner_step
+                    fn.restype, fn.argtypes = ctypes.c_int, [ctypes.c_void_p]
+            _tramp_cache.append(fn)
+        return _tramp_cache[0]
+
+
 class Runner:
     """A certified plan stepped one RK4 step at a time (a control loop's stepper).
 
@@ -159,56 +197,63 @@ class Runner:
         self._goal0 = plan_goal(node)
         n, N = self.n_dims, self._dsys.system.n
         # two state buffers stepped into each other (no copy per step), the step counter
-        # beside each, the translation, the (y, yd) output
+        # beside each, the translation d, the output (y, yd); `_S` is the stepper's state
+        # (`_TRAMPOLINE`), its last entry the current buffer (0 or 1) on every path
         self._x = [np.empty(N), np.empty(N)]
         self._k = [np.zeros(1), np.zeros(1)]
         self._d = np.zeros(n)
         self._out = np.empty(2 * n)
-        self._cur = 0
+        self._yv, self._ydv = self._out[:n], self._out[n:]
+        self._S = np.zeros(8, dtype=np.int64)
+        self._raw = self._tramp = self._sp = None
         self.compiled = path is not None
         if self.compiled:
             self._raw = codegen.RawFunction(path, self._fn.name())  # holds the library
             addr, (n_arg, n_res, n_iw, n_w) = self._raw.c_entry()
-            proto = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
-                                     ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
-            self._c = proto(addr)
             self._iw, self._w = np.zeros(n_iw, dtype=np.int64), np.zeros(n_w)
-            self._tables, self._calls = [], []
-            for i in (0, 1):  # tables of the step from buffer i into buffer 1 - i
+            self._tables = []  # kept alive: `_S` holds their addresses
+            for i in (0, 1):  # the step from buffer i into buffer 1 - i
                 arg = (ctypes.c_void_p * n_arg)()
                 res = (ctypes.c_void_p * n_res)()
                 arg[0], arg[1], arg[2] = (self._x[i].ctypes.data, self._k[i].ctypes.data,
                                           self._d.ctypes.data)
                 res[0], res[1], res[2] = (self._x[1 - i].ctypes.data,
                                           self._k[1 - i].ctypes.data, self._out.ctypes.data)
-                self._tables.append((arg, res))  # kept alive: the calls hold raw addresses
-                # arguments converted once: a call is then the C call and little else
-                self._calls.append(tuple(ctypes.c_void_p(a) for a in (
-                    ctypes.addressof(arg), ctypes.addressof(res), self._iw.ctypes.data,
-                    self._w.ctypes.data)) + (ctypes.c_int(0),))
+                self._tables.append((arg, res))
+            self._S[:7] = [addr, ctypes.addressof(self._tables[0][0]),
+                           ctypes.addressof(self._tables[1][0]),
+                           ctypes.addressof(self._tables[0][1]),
+                           ctypes.addressof(self._tables[1][1]), self._iw.ctypes.data,
+                           self._w.ctypes.data]
+            self._tramp = _trampoline()
+            self._sp = ctypes.c_void_p(self._S.ctypes.data)
+            if self._tramp is None:  # the compiled step through ctypes directly (slower)
+                proto = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
+                                         ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
+                self._c = proto(addr)
         self.reset()
 
     # --- state ----------------------------------------------------------------------------
     @property
     def t(self) -> float:
         """The time of the current state, ``k dt`` after k steps (as a rollout's samples)."""
-        return float(self._k[self._cur][0]) * self.dt
+        return float(self._k[self._S[7]][0]) * self.dt
 
     @property
     def y(self) -> np.ndarray:
         """The current position, shape (n,) (a copy)."""
-        return self._x[self._cur][:self.n_dims].copy()
+        return self._x[self._S[7]][:self.n_dims].copy()
 
     @property
     def yd(self) -> np.ndarray:
         """The current velocity dy/dt, shape (n,)."""
         n = self.n_dims
-        return self._x[self._cur][n:2 * n] / self.tau
+        return self._x[self._S[7]][n:2 * n] / self.tau
 
     @property
     def x(self) -> np.ndarray:
         """Every state of the composed system (`dmp.compose.build`'s layout), a copy."""
-        return self._x[self._cur].copy()
+        return self._x[self._S[7]].copy()
 
     @property
     def goal(self) -> np.ndarray:
@@ -223,17 +268,28 @@ class Runner:
     # --- control --------------------------------------------------------------------------
     def step(self) -> tuple[np.ndarray, np.ndarray]:
         """Advance one RK4 step of dt; returns the new (position, velocity), each (n,)."""
-        if self.compiled:
-            if self._c(*self._calls[self._cur]):
+        if self._sp is not None and self._tramp is not None:
+            if self._tramp(self._sp):
                 raise RuntimeError("cdmp: the compiled step returned an error")
         else:
-            nxt, k, out = self._fn(self._x[self._cur], self._k[self._cur], self._d)
-            self._x[1 - self._cur][:] = np.asarray(nxt).ravel()
-            self._k[1 - self._cur][:] = float(k)
+            self._step_slowly()
+        return self._yv.copy(), self._ydv.copy()
+
+    def _step_slowly(self) -> None:
+        """The step without the trampoline: CasADi's VM, or the compiled step called
+        through ctypes with its five arguments."""
+        cur = int(self._S[7])
+        if self.compiled:
+            arg, res = self._tables[cur]
+            if self._c(ctypes.addressof(arg), ctypes.addressof(res), self._iw.ctypes.data,
+                       self._w.ctypes.data, 0):
+                raise RuntimeError("cdmp: the compiled step returned an error")
+        else:
+            nxt, k, out = self._fn(self._x[cur], self._k[cur], self._d)
+            self._x[1 - cur][:] = np.asarray(nxt).ravel()
+            self._k[1 - cur][:] = float(k)
             self._out[:] = np.asarray(out).ravel()
-        self._cur = 1 - self._cur
-        out = self._out.copy()
-        return out[:self.n_dims], out[self.n_dims:]
+        self._S[7] = 1 - cur
 
     def set_state(self, y, yd) -> None:
         """Replace the position and the velocity dy/dt (each n numbers): the measured state
@@ -241,7 +297,7 @@ class Runner:
         n = self.n_dims
         y = _vector("dmp.Runner.set_state", "y", y, n)
         yd = _vector("dmp.Runner.set_state", "yd", yd, n)
-        x = self._x[self._cur]
+        x = self._x[self._S[7]]
         x[:n], x[n:2 * n] = y, self.tau * yd
 
     def set_offset(self, b) -> None:
@@ -258,7 +314,7 @@ class Runner:
 
     def reset(self) -> None:
         """Back to t = 0, the initial state and the plan as built (no goal or offset change)."""
-        self._cur = 0
+        self._S[7] = 0
         self._x[0][:] = self._dsys.x0
         self._k[0][:] = 0.0
         self._d[:] = 0.0

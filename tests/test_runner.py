@@ -82,6 +82,15 @@ def test_the_virtual_machine_steps_alike(nodes):
     _close(ya, yb, ya)
 
 
+def test_without_the_trampoline_it_steps_alike(nodes, monkeypatch):
+    node = nodes["mixed time scales"]
+    ref = dmp.Runner(node, DT)
+    monkeypatch.setattr(runner, "_trampoline", lambda: None)
+    r = dmp.Runner(node, DT)
+    assert r.compiled == ref.compiled
+    np.testing.assert_array_equal(_run(r, 100)[0], _run(ref, 100)[0])
+
+
 def test_without_a_compiler_it_warns_and_steps_on_the_virtual_machine(nodes, monkeypatch):
     node = nodes["discrete"]
     ref = dmp.Runner(node, DT)
@@ -225,3 +234,24 @@ def test_step_returns_fresh_arrays(nodes):
     r.step()
     np.testing.assert_array_equal(y1, keep)
     assert y1.shape == yd1.shape == (2,)
+
+
+def test_the_online_example_runs(tmp_path, capsys):
+    """examples/online_push.py: pushed, goal moved, plotted (about 9 s with a fresh cache,
+    most of it certifying and compiling the letter)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "online_push.py"
+    spec = importlib.util.spec_from_file_location("online_push", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = tmp_path / "fig" / "online.png"
+    assert mod.main([str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+    text = capsys.readouterr().out
+    assert "certified: True" in text and f"wrote {out}" in text
+    # the Runner, pushed through set_state, is the pushed rollout until the goal moves
+    agree = float(text.split("Runner vs rollout before the move: ")[1].split()[0])
+    assert agree < 1e-10
+    assert mod.main(["a", "b"]) == 2
