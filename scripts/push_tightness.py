@@ -56,7 +56,8 @@ def measure(path: Path, pushes: int, dt: float = 1e-3, seed: int = 0) -> dict:
         x = X[k - 1].copy()
         x[:n] += dy
         x[n:2 * n] += tau * dyd
-        Xp = np.asarray(step(x, (k * dt + np.arange(after) * dt).reshape(1, -1))).T
+        # the nominal's own step times, to the bit: a delayed start switches at t >= t_start
+        Xp = np.asarray(step(x, ((k + np.arange(after)) * dt).reshape(1, -1))).T
         dev = np.linalg.norm(Xp[:, :n] - X[k:k + after, :n], axis=1)
         ratio = (dev * np.exp(float(rate) * s)).max() / (np.linalg.norm(dy) +
                                                          tau * np.linalg.norm(dyd))
@@ -71,21 +72,25 @@ def main(argv=None) -> int:
     ap.add_argument("--pushes", type=int, default=1000)
     ap.add_argument("--out", type=Path)
     args = ap.parse_args(argv)
-    rows = ["| spec | tau | rate (1/s) | certified gain | largest measured ratio | factor | "
-            "position push to 10 % / 1 % (s) |", "|---|---|---|---|---|---|---|"]
+    rows = ["| spec | tau | rate (1/s) | certified gain | largest measured ratio | gain / "
+            "measured | position push to 10 % / 1 % (s) |", "|---|---|---|---|---|---|---|"]
+    bad = 0
     for path in SPECS:
         m = measure(path, args.pushes)
         if not m["certified"]:
             rows.append(f"| {m['spec']} | not certified | | | | | |")
             continue
         rec = m["recovery"]
-        rows.append(f"| {m['spec']} | {m['tau']:g} | {m['rate']:.4g} | {m['gain']:.4g} | "
-                    f"{m['measured']:.4g} | {m['factor']:.3f} | {rec['0.1']:.3g} / "
+        bad += m["factor"] < 1 - 1e-9  # the bound violated on a sample (round-off aside)
+        rows.append(f"| {m['spec']} | {m['tau']:g} | {m['rate']:.4g} | {m['gain']:.6g} | "
+                    f"{m['measured']:.6g} | {m['factor']:.6f} | {rec['0.1']:.3g} / "
                     f"{rec['0.01']:.3g} |")
         print(rows[-1], flush=True)
     if args.out:
         args.out.write_text("\n".join(rows) + "\n")
-    return 0
+    if bad:
+        print(f"{bad} spec(s) with a sample beyond the certified bound", file=sys.stderr)
+    return 1 if bad else 0
 
 
 if __name__ == "__main__":

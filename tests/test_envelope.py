@@ -91,7 +91,7 @@ def test_pushed_rollouts_stay_within_the_envelope(prims, which):
         x = X[k - 1].copy()  # the state at t = k dt
         x[:n] += dy
         x[n:2 * n] += dsys.tau * dyd
-        Xp = np.asarray(fn2(x, (k * dt + np.arange(after) * dt).reshape(1, -1))).T
+        Xp = np.asarray(fn2(x, ((k + np.arange(after)) * dt).reshape(1, -1))).T
         dev = np.linalg.norm(Xp[:, :n] - X[k:k + after, :n], axis=1)
         s = (np.arange(after) + 1) * dt
         size = np.linalg.norm(dy) + dsys.tau * np.linalg.norm(dyd)
