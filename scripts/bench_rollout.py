@@ -2,6 +2,7 @@
 
     python scripts/bench_rollout.py                       # full run (docs/performance.md)
     python scripts/bench_rollout.py --steps 20 --repeats 1 --variants 4 --quick
+    python scripts/bench_rollout.py --online-only         # dmp.Runner.step() vs DMP.step (#17)
 
 One primitive per configuration (n_dims, n_basis) is learned once with `dmp.learn`
 from a synthetic smooth demo of duration 1 s (so tau = 1), and the same weights
@@ -308,6 +309,138 @@ class MovementPrimitives:
 
     def positions(self):
         return self.Y
+
+
+# --- online: one step at a time (issue 17) ---------------------------------------------------
+class CdmpRunnerSteps:
+    """`dmp.Runner(node, dt)`: reset, then n_steps calls of `step()` (each returns fresh
+    position and velocity arrays, which a control loop would send on). The same RK4 as
+    `dmp.rollout` (agreement 1e-12). `check()` runs it keeping the positions."""
+
+    name = "cdmp dmp.Runner.step()"
+
+    def __init__(self, prim, dt, n_steps):
+        self.r = dmp.Runner(prim.modulate(), dt)
+        self.n_steps = n_steps
+        self.Y = np.zeros((n_steps + 1, prim.n_dims))
+
+    def run(self):
+        self.r.reset()
+        step = self.r.step
+        for _ in range(self.n_steps):
+            y, yd = step()
+
+    def check(self):
+        r, Y = self.r, self.Y
+        r.reset()
+        Y[0] = r.y
+        for k in range(self.n_steps):
+            Y[k + 1] = r.step()[0]
+
+    def positions(self):
+        return self.Y
+
+
+class MovementPrimitivesSteps:
+    """movement_primitives' `DMP.step(last_y, last_yd)` loop with its rk4-cython step function,
+    n_steps calls keeping each position: its API for a control loop.
+
+    Parameters mapped as in `MovementPrimitives` (the same ODE), and configured with
+    start_y = y0, start_yd = yd0, goal_y = g. Its `step` advances its clock first and samples
+    the forcing one step late (see `MovementPrimitives`); starting the clock at -dt puts its RK4
+    stages at ``t_k, t_k + dt/2, t_k + dt`` like classical RK4.
+    """
+
+    name = "movement_primitives DMP.step (rk4-cython)"
+
+    def __init__(self, prim, dt, n_steps):
+        from movement_primitives.dmp import DMP
+
+        n = prim.n_dims
+        m = DMP(n, execution_time=prim.tau, dt=dt, n_weights_per_dim=prim.n_basis, int_dt=dt,
+                alpha_y=prim.alpha_z, beta_y=prim.beta_z)
+        c, h = basis.gaussian_centres(prim.n_basis, prim.alpha_s)
+        ft = m.forcing_term
+        ft.alpha_z = prim.alpha_s
+        ft.centers[:], ft.widths[:] = c, h
+        ft.weights_[:, :] = prim.weights.T
+        m.configure(start_y=prim.y0.copy(), start_yd=prim.yd0.copy(), goal_y=prim.goal.copy())
+        self.m, self.dt, self.n_steps = m, dt, n_steps
+        self.Y = np.zeros((n_steps + 1, n))
+
+    def _start(self):
+        m = self.m
+        m.reset()
+        m.initialized = False
+        m.t = -self.dt
+        return m.start_y.copy(), m.start_yd.copy()
+
+    def run(self):
+        y, yd = self._start()
+        step = self.m.step
+        for _ in range(self.n_steps):
+            y, yd = step(y, yd, step_function="rk4-cython")
+
+    def check(self):
+        y, yd = self._start()
+        Y = self.Y
+        Y[0] = y
+        for k in range(self.n_steps):
+            y, yd = self.m.step(y, yd, step_function="rk4-cython")
+            Y[k + 1] = y
+
+    def positions(self):
+        return self.Y
+
+
+def bench_online(n_dims=6, n_basis=30, n_steps=1000, repeats=15, dt=DT, peers=True, log=print):
+    """Microseconds per control-loop step: `dmp.Runner.step()` against movement_primitives'
+    `DMP.step` (when installed), each checked against `dmp.rollout` first; interleaved
+    repeats of n_steps steps, median and minimum per step."""
+    prim = learn_primitive(n_dims, n_basis)
+    runners = [CdmpRunnerSteps(prim, dt, n_steps)]
+    if peers and peers_available().get("mp_cython"):
+        runners.append(MovementPrimitivesSteps(prim, dt, n_steps))
+    ref = dmp.rollout(prim.modulate(), dt, n_steps * dt).y
+    ext = demo_extent(prim)
+    agree = {}
+    for r in runners:
+        r.check()
+        agree[r.name] = float(np.abs(r.positions() - ref).max() / ext)
+    # the Runner's compiled step alone (one ctypes call, no arrays returned): where time goes
+    one = runners[0].r
+    tramp, sp = one._tramp, one._sp
+
+    class _Bare:
+        name = "  of which: the compiled step (one ctypes call)"
+
+        def run(self):
+            for _ in range(n_steps):
+                tramp(sp)
+
+    bare = [_Bare()] if tramp is not None and sp is not None else []
+    times = time_interleaved(runners + bare, repeats)
+    one.reset()  # the bare calls stepped it
+    res = {"n_dims": n_dims, "n_basis": n_basis, "n_steps": n_steps, "repeats": repeats,
+           "compiled": one.compiled, "runners": {}}
+    for name, ts in times.items():
+        res["runners"][name] = {"median_us": 1e6 * float(np.median(ts)) / n_steps,
+                                "min_us": 1e6 * float(np.min(ts)) / n_steps,
+                                "vs_rollout": agree.get(name),
+                                "ok": agree.get(name, 0.0) <= AGREE_TOL}
+    log(format_online(res))
+    return res
+
+
+def format_online(res) -> str:
+    lines = [f"\nOnline: one RK4 step per call at ({res['n_dims']}, {res['n_basis']}), "
+             f"{res['n_steps']} steps per run, median of {res['repeats']} interleaved runs",
+             f"{'runner':52s} {'median us':>10s} {'min us':>8s}  agreement with dmp.rollout"]
+    for name, r in res["runners"].items():
+        agree = "" if r["vs_rollout"] is None else f"{r['vs_rollout']:.1e}"
+        flag = "" if r["ok"] else "  MISMATCH"
+        lines.append(f"{name:52s} {r['median_us']:10.2f} {r['min_us']:8.2f}  {agree}{flag}")
+    return "\n".join(lines)
 
 
 # --- pydmps --------------------------------------------------------------------------------------
@@ -673,7 +806,7 @@ def machine() -> dict:
             "casadi": ca.__version__, "numpy": np.__version__, "loadavg": load}
 
 
-def targets(configs, batch_res, first) -> list[str]:
+def targets(configs, batch_res, first, online=None) -> list[str]:
     """The issue's targets, each with the measured ratio and PASS / MISS.
 
     "cdmp compiled" is what `dmp.rollout` runs: the open-loop path (`dmp.openloop`),
@@ -719,6 +852,16 @@ def targets(configs, batch_res, first) -> list[str]:
                    f"{'PASS' if load < 0.05 else 'MISS'}; codegen+gcc {r['codegen_gcc_s']:.2f} s"
                    + (f" (target < 10 s) {'PASS' if r['codegen_gcc_s'] < 10 else 'MISS'}"
                       if k >= 10 else ""))
+    if online:
+        rows, tag = online["runners"], f"({online['n_dims']}, {online['n_basis']})"
+        us = rows[CdmpRunnerSteps.name]["median_us"]
+        line = (f"{tag} dmp.Runner.step(): {us:.2f} us per step (target < 5 us) "
+                f"{'PASS' if us < 5 else 'MISS'}")
+        mp = rows.get(MovementPrimitivesSteps.name)
+        if mp:
+            line += (f"; movement_primitives DMP.step {mp['median_us']:.1f} us "
+                     f"({mp['median_us'] / us:.0f}x longer)")
+        out.append(line)
     return out
 
 
@@ -731,25 +874,39 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="tiny sizes (smoke run)")
     ap.add_argument("--no-peers", action="store_true")
     ap.add_argument("--json", type=Path, help="write all results here")
+    ap.add_argument("--online-only", action="store_true",
+                    help="only the online row: dmp.Runner.step() against DMP.step")
     a = ap.parse_args(argv)
     configs = ((2, 5),) if a.quick else CONFIGS
     info = machine()
     print(f"machine: nproc={info['nproc']} cpu={info['cpu']!r} python {info['python']} "
           f"casadi {info['casadi']} numpy {info['numpy']} loadavg {info['loadavg']}")
     print(f"peers: {peers_available()}")
+    if a.online_only:
+        online = bench_online(*((2, 5) if a.quick else (6, 30)), n_steps=a.steps,
+                              repeats=a.repeats, peers=not a.no_peers)
+        lines = targets([], None, None, online)
+        print("\nTargets:\n" + "\n".join("  " + line for line in lines))
+        if a.json:
+            a.json.write_text(json.dumps({"machine": info, "online": online, "targets": lines,
+                                          "argv": sys.argv}, indent=1))
+        return 0
     cfg = bench_configs(configs, a.steps, a.repeats, peers=not a.no_peers)
     bres = bench_batch(n_variants=a.variants, n_steps=a.steps, repeats=a.batch_repeats,
                        n_basis=5 if a.quick else 30, threads=(1,) if a.quick else (1, 2))
     first = first_use(sizes=(1, 2) if a.quick else (1, 10), n_basis=5 if a.quick else 50,
                       n_steps=a.steps)
+    online = bench_online(*((2, 5) if a.quick else (6, 30)), n_steps=a.steps,
+                          repeats=a.repeats, peers=not a.no_peers)
     print("\nTargets:")
-    lines = targets(cfg, bres, first)
+    lines = targets(cfg, bres, first, online)
     for line in lines:
         print("  " + line)
     if a.json:
         a.json.write_text(json.dumps({"machine": info, "configs": cfg, "batch": bres,
                                       "first_use": {str(k): v for k, v in first.items()},
-                                      "targets": lines, "argv": sys.argv}, indent=1))
+                                      "online": online, "targets": lines, "argv": sys.argv},
+                                     indent=1))
     return 0
 
 
