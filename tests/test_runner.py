@@ -255,3 +255,23 @@ def test_the_online_example_runs(tmp_path, capsys):
     agree = float(text.split("Runner vs rollout before the move: ")[1].split()[0])
     assert agree < 1e-10
     assert mod.main(["a", "b"]) == 2
+
+
+def test_the_benchmark_row_checks_what_it_times():
+    """scripts/bench_rollout.py's online row at a tiny size: every runner agrees with
+    dmp.rollout before it is timed (movement_primitives' DMP.step too, when installed)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "bench_rollout.py"
+    spec = importlib.util.spec_from_file_location("bench_rollout_online", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    res = bench.bench_online(2, 5, n_steps=30, repeats=1, log=lambda s: None)
+    rows = res["runners"]
+    assert rows[bench.CdmpRunnerSteps.name]["vs_rollout"] <= 1e-12
+    if bench.peers_available().get("mp_cython"):
+        assert rows[bench.MovementPrimitivesSteps.name]["vs_rollout"] <= bench.AGREE_TOL
+    assert all(r["ok"] and r["median_us"] > 0 for r in rows.values())
+    line = bench.targets([], None, None, res)[-1]
+    assert "dmp.Runner.step()" in line and "us per step" in line
