@@ -31,7 +31,11 @@ def rotation_2d(degrees: float) -> np.ndarray:
 
 def check_rotation(R, n: int, field: str = "rotation", source: str = SRC) -> np.ndarray:
     """`R` as an (n, n) rotation: orthonormal with det +1 (to 1e-9), else InputError."""
-    R = np.asarray(R, dtype=float)
+    try:
+        R = np.asarray(R, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(source, field, f"expected a {n}x{n} matrix of numbers, got "
+                         f"{R!r:.60}") from None
     if R.shape != (n, n):
         raise InputError(source, field, f"expected a {n}x{n} matrix, got shape {R.shape}")
     if not np.all(np.isfinite(R)):
@@ -72,11 +76,18 @@ def _set_modulation(node, n: int) -> None:
     elif np.ndim(R) == 0:
         if n != 2:
             raise InputError(SRC, "rotation", f"an angle needs a 2-D primitive, got {n}-D")
+        if isinstance(R, bool) or not isinstance(R, int | float | np.number) or \
+                not math.isfinite(R):
+            raise InputError(SRC, "rotation", f"expected an angle in radians or a 2x2 "
+                             f"matrix, got {R!r:.60}")
         R = rotation_2d(math.degrees(float(R)))
     object.__setattr__(node, "rotation", check_rotation(R, n))
-    b = np.zeros(n) if node.offset is None else np.asarray(node.offset, float).ravel()
-    if b.shape != (n,) or not np.all(np.isfinite(b)):
-        raise InputError(SRC, "offset", f"expected {n} finite numbers")
+    try:
+        b = np.zeros(n) if node.offset is None else np.asarray(node.offset, float).ravel()
+    except (TypeError, ValueError):
+        b = None
+    if b is None or b.shape != (n,) or not np.all(np.isfinite(b)):
+        raise InputError(SRC, "offset", f"expected {n} finite numbers, got {node.offset!r:.60}")
     object.__setattr__(node, "offset", b)
 
 

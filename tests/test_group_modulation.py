@@ -180,3 +180,15 @@ def test_bad_group_keys_name_the_node(tmp_path, capsys, edit, fragment):
     spec = _spec(tmp_path, GROUP_SPEC.replace(*edit))
     code, out, err = _cli(capsys, "verify", spec)
     assert code == 2 and fragment in err and len(err.strip().splitlines()) == 1, err
+
+
+@pytest.mark.parametrize("bad", [{"offset": "x"}, {"rotation": "x"},
+                                 {"rotation": [[1, "a"], [0, 1]]}, {"rotation": float("nan")},
+                                 {"scale": "a"}])
+def test_wrong_types_in_modulate_get_one_line(prims, bad):
+    from contraction.errors import InputError
+
+    for node in (prims["A"], _groups(prims)["sequence"]):
+        with pytest.raises(InputError) as err:
+            node.modulate(**bad)
+        assert "\n" not in str(err.value) and "expected" in str(err.value)
