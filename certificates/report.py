@@ -248,8 +248,26 @@ def build_report(doc: dict, cert_path=None, progress=None, verdict=None) -> Repo
     if problem is not None:
         shown = rate if doc["status"] == "certified" and (verdict is None or verdict.ok) \
             else None
+        if is_dmp and shown is not None:
+            _push_row(rep, problem)
         _figures(rep, problem, spec_path, is_dmp, shown, cond, progress)
     return rep
+
+
+def _push_row(rep, spec) -> None:
+    """The push envelope (#17) next to the rate: what the certificate promises in the
+    movement's units (`dmp.envelope`)."""
+    from dmp.compose import build
+    from dmp.envelope import push_envelope
+
+    try:
+        d = build(spec.plan)
+        env = push_envelope(d.alpha_z, d.beta_z, d.tau)
+    except (InputError, ValueError) as err:
+        rep.notes.append(f"No push envelope: {_first_line(err)}")
+        return
+    at = next(i for i, (k, _) in enumerate(rep.summary) if k == "rate") + 1
+    rep.summary.insert(at, ("push (position and velocity bumped)", env.text()))
 
 
 def _is_dmp(doc) -> bool:

@@ -64,7 +64,8 @@ def test_dmp_report(certs, tmp_path, capsys):
                   "primitive:hierarchical_combination", "constant-lmi", "exact:linear-scalar",
                   "Checks", "Timings", f"{doc['rate']['exact']}", f"{cond:.6g}",
                   f"{math.sqrt(cond):.6g}", "0:A.s in [0, 1]", "certified envelope",
-                  "times above the largest measured ratio"):
+                  "times above the largest measured ratio",
+                  "push (position and velocity bumped)", "whatever its size and direction"):
         assert label in page, label
     assert "rolled-out movement" in page and "perturbed initial conditions" in page
     md = check_markdown_twin(tmp_path / "A.md", tmp_path / "A_files")
