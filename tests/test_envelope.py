@@ -113,3 +113,18 @@ def test_verify_prints_and_reports_the_envelope(capsys):
     assert main(["verify", str(ROOT / "examples" / "reach_A.yaml")]) == 0
     out = capsys.readouterr().out
     assert "push: a push (dy, dyd) stays within" in out and "whatever its size" in out
+
+
+@pytest.mark.parametrize("spec", ["reach_A.yaml", "library/plans/B_then_L.yaml"])
+def test_shipped_examples_obey_the_envelope_on_sampled_pushes(spec):
+    """scripts/push_tightness.py on a few pushes (the docs' table runs 1000 per example):
+    every sample within the certified gain, and the gain within 2x of the largest."""
+    import sys
+
+    from conftest import ROOT
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from push_tightness import measure
+
+    m = measure(ROOT / "examples" / spec, pushes=40, seed=3)
+    assert m["certified"] and 1 - 1e-9 <= m["factor"] <= 2.0
