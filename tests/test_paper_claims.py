@@ -198,18 +198,25 @@ def test_parallel_rate_is_the_weighted_sum_of_the_parts(name, tmp_path, capsys):
     assert (code, out["status"]) == (1, "refuted"), out
 
 
-def _sympy_field(name: str):
-    """The spec's dynamics as SymPy expressions (test code reads its own files)."""
+def _sympy_field(name: str, params: dict | None = None):
+    """The spec's dynamics (its parameters, or `params` instead) and metric as SymPy
+    expressions (test code reading its own files)."""
     import sympy as sp
 
     data = _spec(name)
     states = data["system"]["states"]
     syms = {s: sp.Symbol(s, real=True) for s in states}
-    params = {k: sp.Rational(str(v)) for k, v in (data["system"].get("parameters") or {}).items()}
-    loc = dict(syms, t=sp.Symbol("t", real=True), **{k: sp.Symbol(k) for k in params})
-    f = sp.Matrix([sp.sympify(data["system"]["dynamics"][s], locals=loc).subs(
-        {sp.Symbol(k): v for k, v in params.items()}) for s in states])
-    return f, [syms[s] for s in states], data
+    given = params if params is not None else (data["system"].get("parameters") or {})
+    values = {sp.Symbol(k): sp.Rational(str(v)) for k, v in given.items()}
+    names = set(data["system"].get("parameters") or {}) | set(given)
+    loc = dict(syms, t=sp.Symbol("t", real=True), **{k: sp.Symbol(k) for k in names})
+    f = sp.Matrix([sp.sympify(data["system"]["dynamics"][s], locals=loc).subs(values)
+                   for s in states])
+    metric = None
+    if "metric" in data:
+        metric = sp.Matrix([[sp.sympify(str(e), locals=loc).subs(values) for e in row]
+                            for row in data["metric"]])
+    return f, [syms[s] for s in states], data, metric
 
 
 def test_parallel_instances_algebra():
@@ -218,12 +225,11 @@ def test_parallel_instances_algebra():
     Sec. II-B-1: with sum alpha_i = 1, f + sum_i alpha_i B p_i = sum_i alpha_i (f + B p_i)."""
     import sympy as sp
 
-    M = sp.Matrix([[2, 1], [1, 1]])
     for name, (weights, rates) in PARTS.items():
-        f, x, data = _sympy_field(name)
+        f, x, data, M = _sympy_field(name)
         a = [sp.Rational(str(data["system"]["parameters"][w])) for w in weights]
         for i, lam in enumerate(rates):
-            fi = _sympy_field_with(name, {w: (1 if j == i else 0) for j, w in enumerate(weights)})
+            fi = _sympy_field(name, {w: (1 if j == i else 0) for j, w in enumerate(weights)})[0]
             J = fi.jacobian(x)
             assert sp.simplify(M * J + J.T * M + 2 * lam * M) == sp.zeros(2, 2)
         J = f.jacobian(x)
@@ -234,17 +240,6 @@ def test_parallel_instances_algebra():
     a3 = 1 - a1 - a2
     assert sp.expand(fx + a1 * p1 + a2 * p2 + a3 * p3
                      - (a1 * (fx + p1) + a2 * (fx + p2) + a3 * (fx + p3))) == 0
-
-
-def _sympy_field_with(name: str, params: dict):
-    import sympy as sp
-
-    data = _spec(name)
-    states = data["system"]["states"]
-    syms = {s: sp.Symbol(s, real=True) for s in states}
-    loc = dict(syms, t=sp.Symbol("t", real=True))
-    return sp.Matrix([sp.sympify(data["system"]["dynamics"][s], locals=loc).subs(
-        {sp.Symbol(k): sp.Rational(str(v)) for k, v in params.items()}) for s in states])
 
 
 def test_remark1_periodic_input_gives_a_periodic_solution():
@@ -320,11 +315,10 @@ def test_hierarchical_algebra():
     assert sp.simplify((4 * (1 / c) * (l1 - lam) * (l2 - lam) - k**2) * c
                        - (4 * (l1 - lam) * (l2 - lam) - c * k**2)) == 0
     # distinct rates: the spec's metric proves min(l1, l2) = l1 exactly (PSD, singular)
-    f, x, data = _sympy_field("hierarchical_distinct_rates")
+    f, x, data, Md = _sympy_field("hierarchical_distinct_rates")
     Jd = f.jacobian(x)
-    pars = {sp.Symbol(n): sp.Rational(str(v)) for n, v in data["system"]["parameters"].items()}
-    Md = sp.Matrix([[sp.sympify(str(e)).subs(pars) for e in row] for row in data["metric"]])
-    lmin = min(pars[sp.Symbol("l1")], pars[sp.Symbol("l2")])
+    pars = data["system"]["parameters"]
+    lmin = min(sp.Rational(str(pars["l1"])), sp.Rational(str(pars["l2"])))
     assert lmin == sp.Rational(str(data["rate"]))
     Q = -(Md * Jd + Jd.T * Md + 2 * lmin * Md)
     assert Q.det() == 0 and all(ev >= 0 for ev in Q.eigenvals())
@@ -338,11 +332,10 @@ def test_remark2_two_oscillators_keep_their_relative_phase():
     the spec's metric I everywhere and neutral (J d = 0): rate 0 for every state."""
     import sympy as sp
 
-    f, x, _ = _sympy_field("remark2_both_transverse")
-    v1, th1, v2, th2 = x
+    f, x, _, M = _sympy_field("remark2_both_transverse")
     assert sp.simplify(f[1] - f[3]) == 0  # d/dt (theta1 - theta2) = 0
     d = sp.Matrix([0, 1, 0, -1])
-    assert sp.simplify((d.T * f)[0]) == 0
+    assert sp.simplify((d.T * M * f)[0]) == 0
     assert sp.simplify(f.jacobian(x) * d) == sp.zeros(4, 1)
 
 
