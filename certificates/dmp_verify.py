@@ -82,7 +82,7 @@ def verify_dmp_spec(path: Path, args) -> int:
     if cert_ok and cert.property == "transverse_contraction":  # paper Remark 1
         summary["periodic"] = periodic_promise(spec.plan, cert, system).to_json()
     if cert_ok:  # issue #17: the guarantee in the movement's own units
-        summary["envelopes"] = {"push": _push_envelope(system, opts).to_json()}
+        summary["envelopes"] = {"push": _push_envelope(system, opts, spec.dt).to_json()}
     if args.output:
         write_text_atomic(args.output, json.dumps(doc, indent=1) + "\n")
     if args.report:
@@ -95,7 +95,7 @@ def verify_dmp_spec(path: Path, args) -> int:
         print(_headline(summary))
         if cert_ok:
             if "envelopes" in summary:
-                print("  push: " + _push_envelope(system, opts).text())
+                print("  push: " + _push_envelope(system, opts, spec.dt).text())
             print("  promise: " + promise_text(cert.property, float(cert.rate), cert.cond,
                                                dmp=True))
             if _has_sequence(spec.plan):
@@ -111,13 +111,14 @@ def verify_dmp_spec(path: Path, args) -> int:
     return 0 if summary["ok"] else 1
 
 
-def _push_envelope(system, opts):
+def _push_envelope(system, opts, dt):
+    """The push envelope, for the ODE and for the spec's RK4 rollout step (`rollout.dt`)."""
     from dmp.certify import transformation_certificate
     from dmp.envelope import push_envelope
 
     trans = transformation_certificate(system.alpha_z, system.beta_z, system.tau,
                                        system.n_dims, opts.cond_bound)
-    return push_envelope(system.alpha_z, system.beta_z, system.tau, trans)
+    return push_envelope(system.alpha_z, system.beta_z, system.tau, trans, dt=dt)
 
 
 def _has_sequence(node) -> bool:

@@ -262,7 +262,7 @@ def _push_row(rep, spec) -> None:
 
     try:
         d = build(spec.plan)
-        env = push_envelope(d.alpha_z, d.beta_z, d.tau)
+        env = push_envelope(d.alpha_z, d.beta_z, d.tau, dt=spec.dt)
     except (InputError, ValueError) as err:
         rep.notes.append(f"No push envelope: {_first_line(err)}")
         return

@@ -23,6 +23,19 @@ the two suprema over t >= 0 of ``phi11 e^{r t}`` and ``tau phi12 e^{r t}`` (atta
 smaller gain holds at that rate; they are evaluated with ball arithmetic (arb) and
 rounded up. Other damping ratios fall back to the transformation system's own contraction
 certificate (gain sqrt(cond M), its rate), which is rigorous and looser.
+
+The rollout is RK4, not the ODE, and at a large step RK4 damps far less than the ODE (at
+``l dt = 2.5``, still stable, a step shrinks a deviation by 0.65 where the ODE's shrinks it
+by 0.08). Given the rollout's step dt, the bound is also proven for RK4's samples: on a
+linear system RK4 is ``x_{k+1} = S x_k``, ``S = T4(dt A)`` with T4 the degree-4 Taylor
+polynomial of exp, and with ``A = -l I + N``, ``N^2 = 0`` (critical damping),
+``S = rho I + sigma N``, ``rho = T4(-l dt)``, ``sigma = dt T4'(-l dt)``, so
+``S^k = rho^k I + k rho^(k-1) sigma N`` exactly. The gains at rate r are then the suprema
+over integers k of ``|q^k (1 + k sigma l / rho)|`` and ``|sigma / rho| k q^k``,
+``q = rho e^{r dt}`` (each unimodal in k: checked at 0 and around its real maximiser);
+a rate with ``q >= 1`` is not reached by RK4 at that step and its pair is dropped. The
+pairs stated hold for both (the larger gain). Floating-point rounding adds about 1e-16 of
+the state per step on top.
 """
 
 from __future__ import annotations
@@ -57,15 +70,22 @@ class PushEnvelope:
     method: str
     pairs: list = field(default_factory=list)
     recovery: dict = field(default_factory=dict)
+    dt: float | None = None  # the RK4 step the pairs also hold for (None: the ODE only)
 
-    def headline(self) -> tuple[Fraction, Fraction]:
-        """(rate, gain) of the pair with the shortest recovery to 1/10."""
-        return min(((r, g) for r, g, _ in self.pairs if r > 0),
-                   key=lambda p: _recovery_time(p[1], p[0], RECOVERY_FRACTIONS[0]))
+    def headline(self) -> tuple[Fraction, Fraction] | None:
+        """(rate, gain) of the pair with the shortest recovery to 1/10, or None when no
+        decay is proven (an RK4 step too large for the rollout to damp a push)."""
+        decaying = [(r, g) for r, g, _ in self.pairs if r > 0]
+        if not decaying:
+            return None
+        return min(decaying, key=lambda p: _recovery_time(p[1], p[0], RECOVERY_FRACTIONS[0]))
 
     def to_json(self) -> dict:
+        if self.headline() is None:
+            return {"rate": None, "gain": None, "tau": float(self.tau), "dt": self.dt,
+                    "method": self.method, "pairs": [], "reason": self.text()}
         rate, gain = self.headline()
-        return {"rate": float(rate), "gain": _up(gain), "tau": float(self.tau),
+        return {"rate": float(rate), "gain": _up(gain), "tau": float(self.tau), "dt": self.dt,
                 "form": "||dy(t)|| <= gain exp(-rate (t - t_push)) (||dy|| + tau ||dyd||)",
                 "method": self.method,
                 "pairs": [{"rate": float(r), "gain": _up(g), "position_gain": _up(gy)}
@@ -73,21 +93,26 @@ class PushEnvelope:
                 "position_recovery_s": {f"{float(f):g}": t for f, t in self.recovery.items()}}
 
     def text(self) -> str:
+        if self.headline() is None:
+            return (f"no push envelope: RK4 at dt = {self.dt:g} s is not proven to damp a push "
+                    "(take a smaller step)")
         rate, gain = self.headline()
         rec = ", ".join(f"to {float(f):.0%} of its size after {t:.3g} s"
                         for f, t in self.recovery.items())
+        at = "" if self.dt is None else f" (and so does its RK4 rollout at dt = {self.dt:g} s)"
         return (f"a push (dy, dyd) stays within {_up(gain):.3g} exp(-{float(rate):.4g} t) "
-                f"(|dy| + {float(self.tau):.3g} |dyd|) of the plan; a position push shrinks "
-                f"{rec}, whatever its size and direction")
+                f"(|dy| + {float(self.tau):.3g} |dyd|) of the plan{at}; a position push "
+                f"shrinks {rec}, whatever its size and direction")
 
 
-def push_envelope(alpha_z: float, beta_z: float, tau: float, transformation=None
-                  ) -> PushEnvelope:
+def push_envelope(alpha_z: float, beta_z: float, tau: float, transformation=None,
+                  dt: float | None = None) -> PushEnvelope:
     """The proven push envelope of a plan whose shared transformation system has these
     constants (`dmp.compose.DMPSystem.alpha_z`, ``.beta_z``, ``.tau``).
 
     `transformation` (its certificate, `dmp.certify.transformation_certificate`) serves
-    the fallback for damping ratios other than critical.
+    the fallback for damping ratios other than critical. With `dt`, every pair also holds
+    for the RK4 rollout's samples at that step (pairs RK4 does not reach are dropped).
     """
     A = exact_jacobian(transformation_1d(alpha_z, beta_z, tau))
     if A is None:
@@ -97,12 +122,26 @@ def push_envelope(alpha_z: float, beta_z: float, tau: float, transformation=None
     if A[0][0] == 0 and c > 0 and c * c == 4 * a * b:
         lam = c / 2
         pairs = []
-        for f in RATE_FRACTIONS:
-            r = f * lam
+        rates = [f * lam for f in RATE_FRACTIONS]
+        if dt is not None:  # and 9/10 of RK4's own decay rate -ln(rho)/dt at this step
+            rho = _taylor4(-lam * Fraction(float(dt)))[0]
+            if 0 < rho < 1:
+                own = -arb(_q(rho)).log() / arb(_q(Fraction(float(dt))))
+                low = Fraction(math.nextafter(float(own.mid() - own.rad()), 0.0))
+                if Fraction(9, 10) * low < Fraction(9, 10) * lam * Fraction(999, 1000):
+                    rates.append(Fraction(9, 10) * low)
+        for r in sorted(set(rates)):
             gy = _upper(arb(_q(lam / (lam - r))) * (-arb(_q(r / lam))).exp())
             gz = _upper(1 / (arb(_q(tau_q * (lam - r))) * arb(1).exp()))
+            if dt is not None:
+                rk = _rk4_gains(lam, Fraction(float(dt)), r)
+                if rk is None:
+                    continue  # RK4 at this step does not decay this fast
+                gy, gz = max(gy, rk[0]), max(gz, rk[1])
             pairs.append((r, max(gy, gz), gy))
-        env = PushEnvelope(tau_q, "exact: critically damped closed form, suprema in arb", pairs)
+        method = "exact: critically damped closed form, suprema in arb" + (
+            "" if dt is None else f"; RK4 at dt = {float(dt):g}: step-matrix powers, exact")
+        env = PushEnvelope(tau_q, method, pairs, dt=None if dt is None else float(dt))
     else:
         if transformation is None or not transformation.certified:
             raise ValueError("not critically damped, and no transformation certificate given")
@@ -110,8 +149,42 @@ def push_envelope(alpha_z: float, beta_z: float, tau: float, transformation=None
         env = PushEnvelope(tau_q, "contraction: sqrt(cond M) of the transformation system's "
                            "certificate, its rate", [(Fraction(transformation.rate), g, g)])
     for frac in RECOVERY_FRACTIONS:
-        env.recovery[frac] = min(_recovery_time(gy, r, frac) for r, _, gy in env.pairs if r > 0)
+        times = [_recovery_time(gy, r, frac) for r, _, gy in env.pairs if r > 0]
+        if times:
+            env.recovery[frac] = min(times)
     return env
+
+
+def _taylor4(z: Fraction) -> tuple[Fraction, Fraction]:
+    """(T4(z), T4'(z)) for RK4's stability polynomial ``T4 = 1 + z + z^2/2 + z^3/6 + z^4/24``."""
+    return (1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24, 1 + z + z**2 / 2 + z**3 / 6)
+
+
+def _rk4_gains(lam: Fraction, h: Fraction, r: Fraction) -> tuple[Fraction, Fraction] | None:
+    """Suprema over k >= 0 of RK4's ``|phi11_k| e^{r k h}`` and ``tau |phi12_k| e^{r k h}``
+    (module docstring), rounded up; None when ``q = rho e^{r h} >= 1``."""
+    t4, d4 = _taylor4(-lam * h)
+    rho, sigma = t4, h * d4
+    if not 0 < rho < 1:
+        return None
+    q = arb(_q(rho)) * arb(_q(r * h)).exp()
+    if not q < 1:  # arb: certainly below 1
+        return None
+    beta = sigma * lam / rho
+    lnq = float((q.mid()).log())
+
+    def around(k_real):
+        if not math.isfinite(k_real) or k_real < 0:
+            return [0]
+        k = int(k_real)
+        return [j for j in range(k - 1, k + 3) if j >= 0]
+
+    ks_y = {0, *around(-1 / lnq - (1 / float(beta) if beta != 0 else 0.0))}
+    gy = max(_upper(abs(q**k * (1 + k * arb(_q(beta)))) if k else arb(1)) for k in ks_y)
+    ks_z = {0, *around(-1 / lnq)}
+    gz = max(_upper(abs(arb(_q(sigma / rho))) * k * q**k) if k else Fraction(0)
+             for k in ks_z)
+    return gy, gz
 
 
 def _recovery_time(gain: Fraction, rate: Fraction, frac: Fraction) -> float:

@@ -128,3 +128,35 @@ def test_shipped_examples_obey_the_envelope_on_sampled_pushes(spec):
 
     m = measure(ROOT / "examples" / spec, pushes=40, seed=3)
     assert m["certified"] and 1 - 1e-9 <= m["factor"] <= 2.0
+
+
+@pytest.mark.parametrize("tau", [1.0, 0.25])
+@pytest.mark.parametrize("dt_l", [0.05, 0.5, 1.0, 1.5, 2.0, 2.45])  # l dt, up to the guard
+def test_envelope_holds_for_the_rk4_rollout_at_its_step(tau, dt_l):
+    """RK4 damps less than the ODE at a large step: with dt the pairs are proven for the
+    rollout's own step matrix too (pairs it cannot reach are dropped). Checked on the very
+    matrix the open loop steps with (`dmp.openloop.linear_step`)."""
+    from dmp.openloop import linear_step
+
+    lam = 100.0 / (2 * tau)
+    dt = dt_l / lam
+    env = push_envelope(100.0, 25.0, tau, dt=dt)
+    assert env.pairs and env.recovery
+    S = np.asarray(linear_step(100.0, 25.0, tau, dt)[0])[[0, 1]][:, [0, 1]]
+    P, powers = np.eye(2), []
+    for _ in range(int(60 / dt_l) + 50):
+        powers.append(P)
+        P = S @ P
+    k = np.arange(len(powers))
+    p00 = np.array([abs(p[0, 0]) for p in powers])
+    p01 = np.array([abs(p[0, 1]) for p in powers])  # per unit of dz0 = tau dyd0
+    for rate, gain, gain_y in env.pairs:
+        grow = np.exp(float(rate) * k * dt)
+        assert (np.maximum(p00, p01) * grow <= float(gain) * (1 + 1e-9)).all()
+        assert (p00 * grow <= float(gain_y) * (1 + 1e-9)).all()
+    # the ODE-only envelope is what fails there (the reviewer's counterexample)
+    if dt_l >= 1.5:
+        ode = push_envelope(100.0, 25.0, tau)
+        worst = max((np.maximum(p00, p01) * np.exp(float(r) * k * dt)).max() / float(g)
+                    for r, g, _ in ode.pairs)
+        assert worst > 1.0

@@ -192,7 +192,7 @@ def test_parallel_rate_is_the_weighted_sum_of_the_parts(name, tmp_path, capsys):
         code, out = _verify_mapping(part, tmp_path, f"part{i}", capsys)
         assert (code, out["status"], out["claim_holds"]) == (0, "certified", True), out
     alphas = [Fraction(str(data["system"]["parameters"][w])) for w in weights]
-    assert Fraction(str(data["rate"])) == sum(a * lam for a, lam in zip(alphas, rates))
+    assert Fraction(str(data["rate"])) == sum(a * lam for a, lam in zip(alphas, rates, strict=True))
     above = dict(data, rate=float(Fraction(str(data["rate"])) + Fraction(1, 1000)))
     code, out = _verify_mapping(above, tmp_path, "above", capsys)
     assert (code, out["status"]) == (1, "refuted"), out
@@ -233,8 +233,8 @@ def test_parallel_instances_algebra():
             J = fi.jacobian(x)
             assert sp.simplify(M * J + J.T * M + 2 * lam * M) == sp.zeros(2, 2)
         J = f.jacobian(x)
-        assert sp.simplify(M * J + J.T * M + 2 * sum(ai * li for ai, li in zip(a, rates)) * M
-                           ) == sp.zeros(2, 2)
+        combined = sum(ai * li for ai, li in zip(a, rates, strict=True))
+        assert sp.simplify(M * J + J.T * M + 2 * combined * M) == sp.zeros(2, 2)
     # Remark 1's identity, for any f, B p_i and weights summing to one
     fx, p1, p2, p3, a1, a2 = sp.symbols("f p1 p2 p3 alpha1 alpha2")
     a3 = 1 - a1 - a2
@@ -409,7 +409,8 @@ def test_forcing_and_learning_algebra():
     z = tau * y.diff(t)
     zdot_rhs = (az * (bz * (g - y) - z) + F) / tau
     Fsol = sp.solve(sp.Eq(z.diff(t), zdot_rhs), F)[0]
-    assert sp.simplify(Fsol - (tau**2 * y.diff(t, 2) + az * tau * y.diff(t) + az * bz * (y - g))) == 0
+    target = tau**2 * y.diff(t, 2) + az * tau * y.diff(t) + az * bz * (y - g)
+    assert sp.simplify(Fsol - target) == 0
     char = sp.Poly(tau**2 * lam**2 + az * tau * lam + az * bz, lam)
     assert sp.simplify(char.discriminant().subs(bz, az / 4)) == 0
     assert sp.factor(sp.discriminant(char.as_expr(), lam)) == sp.factor(tau**2 * az * (az - 4 * bz))
@@ -420,7 +421,7 @@ def test_forcing_and_learning_algebra():
     psi = sp.symbols("psi1:4", positive=True)
     sigma = [s * q / sum(psi) for q in psi]
     a_d = [s * v for v in sigma]
-    assert all(sp.simplify(a / v) == s for a, v in zip(a_d, sigma))
+    assert all(sp.simplify(a / v) == s for a, v in zip(a_d, sigma, strict=True))
 
 
 def test_time_scaling_readings():
