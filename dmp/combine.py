@@ -337,10 +337,10 @@ def resolve_modulation(node, scale: float = 1.0, rotation=None, time_scale: floa
     R = np.eye(n) if rotation is None else rotation
     a, k = scale, time_scale
     if isinstance(node, Modulated):
-        return replace(node, scale=a * node.scale, rotation=R @ node.rotation,
+        return replace(node, scale=a * node.scale, rotation=_compose_rotation(R, node.rotation),
                        time_scale=k * node.time_scale, offset=a * R @ node.offset,
                        t_offset=k * node.t_offset)
-    a2, R2, k2 = a * node.scale, R @ node.rotation, k * node.time_scale
+    a2, R2, k2 = a * node.scale, _compose_rotation(R, node.rotation), k * node.time_scale
     kids = tuple(resolve_modulation(c, a2, R2, k2) for c in node.nodes)
     common = {"nodes": kids, "t_offset": k * node.t_offset, "scale": 1.0, "rotation": np.eye(n),
               "time_scale": 1.0, "offset": a * R @ node.offset}
@@ -348,6 +348,17 @@ def resolve_modulation(node, scale: float = 1.0, rotation=None, time_scale: floa
         return replace(node, **common)
     return replace(node, t_offsets=tuple(k2 * v for v in node.t_offsets),
                    windows=tuple(tuple(k2 * v for v in w) for w in node.windows), **common)
+
+
+def _compose_rotation(outer: np.ndarray, inner: np.ndarray) -> np.ndarray:
+    """``outer @ inner``, a rotation: each factor passed the orthonormality check, but their
+    errors add, so a product beyond the tolerance is replaced by the nearest rotation (its
+    polar factor). Exact rotations (identity, 2-D angles) are never touched."""
+    R = outer @ inner
+    if np.abs(R.T @ R - np.eye(len(R))).max() > ORTHO_TOL:
+        u, _, vt = np.linalg.svd(R)
+        R = u @ vt
+    return R
 
 
 def group_offset(node) -> np.ndarray | None:

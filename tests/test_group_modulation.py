@@ -192,3 +192,27 @@ def test_wrong_types_in_modulate_get_one_line(prims, bad):
         with pytest.raises(InputError) as err:
             node.modulate(**bad)
         assert "\n" not in str(err.value) and "expected" in str(err.value)
+
+
+def test_nested_modulations_out_of_range_name_the_file(tmp_path, capsys):
+    """Each value passes its own check (<= 1e12), their product does not: one line naming
+    the file and the plan (an adversarial review found the file missing)."""
+    node = "{primitive: A}"
+    for _ in range(27):
+        node = f"{{parallel: [{node}], scale: 1.0e+12}}"
+    spec = _spec(tmp_path, "primitives:\n  A: {kind: discrete, demo: DEMOS/A.csv}\n"
+                 f"plan: {node}\n")
+    code, out, err = _cli(capsys, "verify", spec)
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert str(spec) in err and "plan" in err and "out-of-range scale" in err
+
+
+def test_composed_rotations_near_the_tolerance_stay_rotations(prims):
+    """Two rotations each within the 1e-9 orthonormality tolerance compose to one beyond
+    it; the product is replaced by its nearest rotation rather than refused."""
+    eps = 4.6e-10
+    R = np.array([[1.0 + eps, 0.0], [0.0, 1.0 + eps]])
+    inner = dmp.parallel([prims["A"].modulate(rotation=R)], [1.0])
+    node = dmp.parallel([inner.modulate(rotation=R)], [1.0])
+    leaf = resolve_modulation(node).nodes[0].nodes[0]
+    assert np.abs(leaf.rotation.T @ leaf.rotation - np.eye(2)).max() < 1e-12
