@@ -139,11 +139,6 @@ def retiming(leaf: Modulated, tau: float) -> tuple[float, float, float] | None:
     return rho * rho, p.alpha_z * p.beta_z * (1.0 - rho * rho), p.alpha_z * (rho - rho * rho)
 
 
-def retimed_labels(dsys) -> list[str]:
-    """Labels of the leaves of a built system that run their own transformation system."""
-    return list(dsys.retimed)
-
-
 def build(node, form: str = "rollout") -> DMPSystem:
     """Build the composed system of a node tree (a single `Modulated` is a tree too).
 
