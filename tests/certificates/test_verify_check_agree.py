@@ -98,7 +98,13 @@ def _shipped_specs() -> list[Path]:
     return specs + figs
 
 
-@pytest.mark.parametrize("spec", _shipped_specs(), ids=lambda p: p.relative_to(ROOT).as_posix())
+# proofs of minutes: in the slow step of CI (README), as in tests/test_paper_claims.py
+SLOW_SPECS = {"remark2_driven_transverse.yaml"}
+
+
+@pytest.mark.parametrize("spec", [pytest.param(p, marks=pytest.mark.slow) if p.name in SLOW_SPECS
+                                  else p for p in _shipped_specs()],
+                         ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_every_shipped_spec_verifies_and_rechecks_alike(tmp_path, spec, capsys):
     cert = tmp_path / "cert.json"
     code = main(["verify", str(spec), "-o", str(cert)])
