@@ -259,6 +259,20 @@ class CdmpEndToEnd:
 
 
 # --- movement_primitives (dfki-ric) -------------------------------------------------------------
+
+def _peer_dmp(DMP, prim, dt):
+    """movement_primitives' DMP with cdmp's primitive: its gains, basis and weights (the
+    same ODE), for the peer rows."""
+    m = DMP(prim.n_dims, execution_time=prim.tau, dt=dt, n_weights_per_dim=prim.n_basis,
+            int_dt=dt, alpha_y=prim.alpha_z, beta_y=prim.beta_z)
+    c, h = basis.gaussian_centres(prim.n_basis, prim.alpha_s)
+    ft = m.forcing_term
+    ft.alpha_z = prim.alpha_s
+    ft.centers[:], ft.widths[:] = c, h
+    ft.weights_[:, :] = prim.weights.T
+    return m
+
+
 class MovementPrimitives:
     """movement_primitives' Cython step functions on its `DMP`'s forcing term.
 
@@ -283,13 +297,8 @@ class MovementPrimitives:
         self.step = DMP_STEP_FUNCTIONS[step]
         self.rk4 = step.startswith("rk4")
         n = prim.n_dims
-        m = DMP(n, execution_time=prim.tau, dt=dt, n_weights_per_dim=prim.n_basis, int_dt=dt,
-                alpha_y=prim.alpha_z, beta_y=prim.beta_z)
-        c, h = basis.gaussian_centres(prim.n_basis, prim.alpha_s)
+        m = _peer_dmp(DMP, prim, dt)
         ft = m.forcing_term
-        ft.alpha_z = prim.alpha_s
-        ft.centers[:], ft.widths[:] = c, h
-        ft.weights_[:, :] = prim.weights.T
         self.ft, self.prim, self.dt, self.n_steps = ft, prim, dt, n_steps
         self.alpha_y, self.beta_y = m.alpha_y, m.beta_y
         self.zeros = np.zeros(n)
@@ -356,17 +365,10 @@ class MovementPrimitivesSteps:
     def __init__(self, prim, dt, n_steps):
         from movement_primitives.dmp import DMP
 
-        n = prim.n_dims
-        m = DMP(n, execution_time=prim.tau, dt=dt, n_weights_per_dim=prim.n_basis, int_dt=dt,
-                alpha_y=prim.alpha_z, beta_y=prim.beta_z)
-        c, h = basis.gaussian_centres(prim.n_basis, prim.alpha_s)
-        ft = m.forcing_term
-        ft.alpha_z = prim.alpha_s
-        ft.centers[:], ft.widths[:] = c, h
-        ft.weights_[:, :] = prim.weights.T
+        m = _peer_dmp(DMP, prim, dt)
         m.configure(start_y=prim.y0.copy(), start_yd=prim.yd0.copy(), goal_y=prim.goal.copy())
         self.m, self.dt, self.n_steps = m, dt, n_steps
-        self.Y = np.zeros((n_steps + 1, n))
+        self.Y = np.zeros((n_steps + 1, prim.n_dims))
 
     def _start(self):
         m = self.m
