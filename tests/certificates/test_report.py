@@ -61,12 +61,15 @@ def test_dmp_report(certs, tmp_path, capsys):
     cond = doc["cond"]
     for label in ("certified", "contraction", "rate", "cond(M)", "sqrt(cond M)",
                   "Composition tree", "transformation system", "0:A",
-                  "primitive:hierarchical_combination", "constant-lmi", "exact:linear-scalar",
+                  "primitive:hierarchical_combination", "exact:linear-scalar",
                   "Checks", "Timings", f"{doc['rate']['exact']}", f"{cond:.6g}",
                   f"{math.sqrt(cond):.6g}", "0:A.s in [0, 1]", "certified envelope",
                   "times above the largest measured ratio",
                   "push (position and velocity bumped)", "whatever its size and direction"):
         assert label in page, label
+    # the transformation metric: searched (LMI), or an earlier search's metric re-decided
+    # for this tau; which one depends on what ran before in the process
+    assert "constant-lmi" in page or "exact:scaled-metric" in page
     assert "rolled-out movement" in page and "perturbed initial conditions" in page
     md = check_markdown_twin(tmp_path / "A.md", tmp_path / "A_files")
     assert "**status**: certified" in md and "0:A" in md and f"{math.sqrt(cond):.6g}" in md
