@@ -38,8 +38,6 @@ from certificates.validate import (
     check_keys,
     exact_number,
     exact_value,
-    float_above,
-    float_below,
     join,
     key_text,
     load_mapping,
@@ -49,6 +47,7 @@ from certificates.validate import (
     string,
 )
 from contraction import Box, System
+from contraction.exact import float_above, float_below
 
 PROPERTIES = ("contraction", "transverse_contraction")
 METHODS = ("auto", "constant", "sos", "given")

@@ -214,18 +214,6 @@ def string(src, field: str, value: Any, choices: tuple[str, ...] | None = None) 
     return value
 
 
-def float_below(q: Fraction) -> float:
-    """The largest float <= q (q a rational of float range)."""
-    f = float(q)
-    return math.nextafter(f, -math.inf) if Fraction(f) > q else f
-
-
-def float_above(q: Fraction) -> float:
-    """The smallest float >= q."""
-    f = float(q)
-    return math.nextafter(f, math.inf) if Fraction(f) < q else f
-
-
 def exact_number(src, field: str, value: Any, **bounds) -> Fraction:
     """`number`'s checks, then the exact decimal the file wrote (`exact_value`)."""
     number(src, field, value, **bounds)

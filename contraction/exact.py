@@ -44,6 +44,18 @@ def to_float(q: Fraction) -> float:
         return math.inf if q > 0 else -math.inf
 
 
+def float_above(q: Fraction) -> float:
+    """The smallest float >= q (q a rational of float range)."""
+    f = float(q)
+    return math.nextafter(f, math.inf) if Fraction(f) < q else f
+
+
+def float_below(q: Fraction) -> float:
+    """The largest float <= q (q a rational of float range)."""
+    f = float(q)
+    return math.nextafter(f, -math.inf) if Fraction(f) > q else f
+
+
 def dyadic_above(q: Fraction, bits: int = 24) -> Fraction:
     """The smallest dyadic rational >= q with `bits` significant bits, exactly (no
     float on the way, so any size of q)."""

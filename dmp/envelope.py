@@ -47,6 +47,7 @@ from fractions import Fraction
 from flint import arb
 
 from contraction.as_written import exact_jacobian
+from contraction.exact import float_above
 from dmp.structure import transformation_1d
 
 #: The rates of the trade-off, as fractions of the decay rate l.
@@ -85,10 +86,12 @@ class PushEnvelope:
             return {"rate": None, "gain": None, "tau": float(self.tau), "dt": self.dt,
                     "method": self.method, "pairs": [], "reason": self.text()}
         rate, gain = self.headline()
-        return {"rate": float(rate), "gain": _up(gain), "tau": float(self.tau), "dt": self.dt,
+        return {"rate": float(rate), "gain": float_above(gain), "tau": float(self.tau),
+                "dt": self.dt,
                 "form": "||dy(t)|| <= gain exp(-rate (t - t_push)) (||dy|| + tau ||dyd||)",
                 "method": self.method,
-                "pairs": [{"rate": float(r), "gain": _up(g), "position_gain": _up(gy)}
+                "pairs": [{"rate": float(r), "gain": float_above(g),
+                           "position_gain": float_above(gy)}
                           for r, g, gy in self.pairs],
                 "position_recovery_s": {f"{float(f):g}": t for f, t in self.recovery.items()}}
 
@@ -100,7 +103,7 @@ class PushEnvelope:
         rec = ", ".join(f"to {float(f):.0%} of its size after {t:.3g} s"
                         for f, t in self.recovery.items())
         at = "" if self.dt is None else f" (and so does its RK4 rollout at dt = {self.dt:g} s)"
-        return (f"a push (dy, dyd) stays within {_up(gain):.3g} exp(-{float(rate):.4g} t) "
+        return (f"a push (dy, dyd) stays within {float_above(gain):.3g} exp(-{float(rate):.4g} t) "
                 f"(|dy| + {float(self.tau):.3g} |dyd|) of the plan{at}; a position push "
                 f"shrinks {rec}, whatever its size and direction")
 
@@ -190,7 +193,7 @@ def _rk4_gains(lam: Fraction, h: Fraction, r: Fraction) -> tuple[Fraction, Fract
 def _recovery_time(gain: Fraction, rate: Fraction, frac: Fraction) -> float:
     """Seconds after which ``gain e^{-rate t} <= frac``, rounded up (0 if it holds at once)."""
     x = arb(_q(gain / frac)).log() / arb(_q(rate))
-    return max(0.0, _up(Fraction(_upper(x))))
+    return max(0.0, float_above(Fraction(_upper(x))))
 
 
 def _q(x: Fraction) -> str:
@@ -201,8 +204,3 @@ def _upper(x: arb) -> Fraction:
     """A rational >= every point of the ball x."""
     return Fraction(math.nextafter(float(x.mid() + x.rad()), math.inf))
 
-
-def _up(x: Fraction) -> float:
-    """A float >= x."""
-    f = float(x)
-    return f if Fraction(f) >= x else math.nextafter(f, math.inf)

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 from decimal import ROUND_CEILING, ROUND_FLOOR, Decimal, localcontext
 from fractions import Fraction
 
-from contraction.exact import eigen_bounds
+from contraction.exact import eigen_bounds, float_above
 from dmp.combine import Modulated, Parallel, Sequence, as_node, window
 
 #: A common period is stated only when it spans at most this many periods of every leaf.
@@ -145,11 +145,6 @@ def _lcm(values: list[Fraction]) -> Fraction:
     return Fraction(num, den)
 
 
-def _up(q: Fraction) -> float:
-    f = float(q)
-    return math.nextafter(f, math.inf) if Fraction(f) < q else f
-
-
 def periodic_promise(node, cert, dsys=None) -> PeriodicPromise:
     """Remark 1 for a certified DMP combination: the promise, or None with the reason.
 
@@ -172,7 +167,7 @@ def periodic_promise(node, cert, dsys=None) -> PeriodicPromise:
     on = [lf for lf in leaves if lf.drives]
     rhythmic = [lf for lf in on if lf.leaf.primitive.kind == "rhythmic"]
     if not rhythmic:
-        return _none(f"from t = {_up(t_windows):g} s on no oscillator drives the motion: "
+        return _none(f"from t = {float_above(t_windows):g} s on no oscillator drives the motion: "
                      "there is no periodic input")
     taus = {lf.label: Fraction(lf.leaf.primitive.tau * lf.leaf.time_scale) for lf in rhythmic}
     lcm = _lcm(list(taus.values()))
@@ -199,10 +194,10 @@ def periodic_promise(node, cert, dsys=None) -> PeriodicPromise:
         got = _position_bound(cert, n2)
         if isinstance(got, str):
             return _none(got)
-        form, start, (rate, overshoot) = "position", _up(t_windows), got
+        form, start, (rate, overshoot) = "position", float_above(t_windows), got
     else:
         starts = [lf.start for lf in leaves if lf.leaf.primitive.kind == "discrete"]
-        form, start = "state", _up(max([t_windows, *starts]))
+        form, start = "state", float_above(max([t_windows, *starts]))
         rate, overshoot = Fraction(cert.rate), math.nextafter(math.sqrt(cert.cond), math.inf)
     return PeriodicPromise(text=_text(form, start, lcm, multiples, rate, overshoot), form=form,
                            period=2 * math.pi * float(lcm), period_over_2pi=lcm, start=start,
