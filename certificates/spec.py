@@ -17,6 +17,7 @@ Relative paths are resolved against the spec file's folder.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
@@ -88,12 +89,8 @@ def load_dmp_spec(path) -> DMPSpec:
     plan = _node(src, "plan", data["plan"], prims, place=None)
     # one resolved tree for every consumer (build, certify, check, binding, report); each
     # value passed its own check, but nested modulations multiply
-    try:
-        with np.errstate(over="ignore", invalid="ignore"):
-            plan = as_node(plan, src)
-    except InputError as err:
-        raise InputError(src, "plan", f"nested modulations compose to an out-of-range "
-                         f"{err.field}: {err.expected}") from None
+    with _composing(src, "plan"):
+        plan = as_node(plan, src)
     spec = DMPSpec(src, plan, prims, sources, params)
     if "rollout" in data:
         v.check_keys(src, "rollout", data["rollout"], ROLLOUT_KEYS)
@@ -189,17 +186,11 @@ def _node(src, f, node, prims, place):
                     who = children[i].get("primitive", "a combination")
                     raise PreconditionError(src, f"{f}.{kind}[{i}].weight",
                                             f"expected a weight >= 0, got {w:g} ({who!r})")
-        try:  # the children's modulations are resolved here: their products may overflow
-            with np.errstate(over="ignore", invalid="ignore"):
-                if kind == "parallel":
-                    out = dmp.parallel([s.shifted(t) for s, t in subs], weights)
-                else:
-                    out = _sequence(src, f"{f}.{kind}", children, [s for s, _ in subs])
-        except InputError as err:
-            if err.source != "composition":
-                raise
-            raise InputError(src, f"{f}.{kind}", f"nested modulations compose to an "
-                             f"out-of-range {err.field}: {err.expected}") from None
+        with _composing(src, f"{f}.{kind}"):  # the children's modulations are resolved here
+            if kind == "parallel":
+                out = dmp.parallel([s.shifted(t) for s, t in subs], weights)
+            else:
+                out = _sequence(src, f"{f}.{kind}", children, [s for s, _ in subs])
         out = _modulated(src, f, node, out, f"the {kind} at {f}")
     t_off = v.number(src, f"{f}.t_offset", node.get("t_offset", 0.0))
     return (out, t_off) if place is not None else out.shifted(t_off)
@@ -256,12 +247,23 @@ def _modulated_checked(src, f, node, target):
     offset = None
     if "offset" in node:
         offset = v.number_list(src, f"{f}.offset", node["offset"], length=n)
+    with _composing(src, f):
+        return target.modulate(scale=scale, rotation=R, time_scale=k, offset=offset)
+
+
+@contextmanager
+def _composing(src, field):
+    """Each modulation value passed its own check, but nested ones multiply: a product out
+    of range is bad input naming the file and the node (`dmp.combine`'s error names
+    neither), without numpy's overflow warnings on the way."""
     try:
         with np.errstate(over="ignore", invalid="ignore"):
-            return target.modulate(scale=scale, rotation=R, time_scale=k, offset=offset)
-    except InputError as err:  # each value is in range, their product with the inner is not
-        raise InputError(src, f"{f}.{err.field}", f"composed with the modulation below, "
-                         f"{err.expected}") from None
+            yield
+    except InputError as err:
+        if err.source != "composition":
+            raise
+        raise InputError(src, field, f"nested modulations compose to an out-of-range "
+                         f"{err.field}: {err.expected}") from None
 
 
 def cross_check_budget(path: Path) -> int | None:
