@@ -139,6 +139,12 @@ def retiming(leaf: Modulated, tau: float) -> tuple[float, float, float] | None:
     return rho * rho, p.alpha_z * p.beta_z * (1.0 - rho * rho), p.alpha_z * (rho - rho * rho)
 
 
+def has_retimed_leaf(node) -> bool:
+    """Does some leaf of the (resolved) tree run its own transformation system?"""
+    tau = transformation_tau(node)
+    return any(retiming(leaf, tau) is not None for leaf in node.leaves())
+
+
 def build(node, form: str = "rollout") -> DMPSystem:
     """Build the composed system of a node tree (a single `Modulated` is a tree too).
 

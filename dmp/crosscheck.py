@@ -59,7 +59,7 @@ from contraction.certificate import Certificate
 from contraction.fixed_metric import certify_fixed_metric
 from contraction.region import Box
 from dmp.combine import Modulated, Sequence, as_node
-from dmp.compose import build
+from dmp.compose import build, has_retimed_leaf
 from dmp.options import Options, annulus_of
 from dmp.structure import radius_coordinate
 
@@ -199,11 +199,8 @@ def beyond(node) -> str | None:
     basis: measured (docs/certify.md), one letter at N = 50 needs 16 000 cell
     evaluations (minutes), two phases at N = 5 need 8 000, at N = 10 more than 12 000.
     """
-    from dmp.compose import retiming, transformation_tau
-
     leaves = list(node.leaves())
-    tau = transformation_tau(node)
-    if any(retiming(leaf, tau) is not None for leaf in leaves):
+    if has_retimed_leaf(node):
         return ("leaves of different tau (time scales or demo durations) run their own "
                 "transformation systems (dmp.compose.retiming), which the interval form of the "
                 "monolithic proof does not write")

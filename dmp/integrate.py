@@ -13,7 +13,7 @@ import numpy as np
 from contraction.errors import InputError
 from dmp import codegen, forcing_kernel
 from dmp.combine import Modulated, Parallel, Sequence, as_node, group_offset, node_key
-from dmp.compose import DMPSystem, build
+from dmp.compose import DMPSystem, build, has_retimed_leaf
 
 
 @dataclass(frozen=True)
@@ -220,14 +220,7 @@ def _open_loop_applies(node) -> bool:
     # offset (a constant input of its own) takes the default path, as do re-timed leaves
     # (their own transformation systems are states of the graph)
     return isinstance(node, Modulated | Parallel | Sequence) and not _has_group_offset(node) \
-        and not _has_retimed_leaf(node) and forcing_kernel.load() is not None
-
-
-def _has_retimed_leaf(node) -> bool:
-    from dmp.compose import retiming, transformation_tau
-
-    tau = transformation_tau(node)
-    return any(retiming(lf, tau) is not None for lf in node.leaves())
+        and not has_retimed_leaf(node) and forcing_kernel.load() is not None
 
 
 def _has_group_offset(node) -> bool:
