@@ -49,6 +49,22 @@ def extent(demos, name):
     return float(np.ptp(demos[name][1], axis=0).max())
 
 
+def write_spec(tmp_path, text, name="spec.yaml"):
+    """A spec file in tmp_path, with DEMOS standing for the shipped demos' folder."""
+    p = tmp_path / name
+    p.write_text(text.replace("DEMOS", str(DEMOS)))
+    return p
+
+
+def run_cli(capsys, *argv):
+    """(exit code, stdout, stderr) of ``cdmp argv...``, run in-process."""
+    from certificates.cli import main
+
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
 # --- every certificate the suite writes is re-checked at the end (issue #18, item 8) ------
 # `cdmp verify` and `cdmp check` must accept the same certificates: each certificate a
 # test writes with `cdmp verify -o` is re-checked when the session ends, if neither it nor

@@ -8,15 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DEMOS, ROOT
-
-from certificates.cli import main
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
+from conftest import DEMOS, ROOT, write_spec
+from conftest import run_cli as run
 
 
 def assert_bad(code, err, *fragments):
@@ -26,12 +19,6 @@ def assert_bad(code, err, *fragments):
     assert "Traceback" not in err
     for f in fragments:
         assert f in lines[0], lines[0]
-
-
-def write_spec(tmp_path, text, name="spec.yaml"):
-    p = tmp_path / name
-    p.write_text(text.replace("DEMOS", str(DEMOS)))
-    return p
 
 
 GOOD = """

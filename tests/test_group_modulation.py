@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import run_cli, write_spec
 
 import dmp
 from dmp.combine import resolve_modulation
@@ -132,41 +133,26 @@ rollout: {dt: 0.004, t_end: 2.0}
 """
 
 
-def _spec(tmp_path, text, name="spec.yaml"):
-    from conftest import DEMOS
-
-    p = tmp_path / name
-    p.write_text(text.replace("DEMOS", str(DEMOS)))
-    return p
-
-
-def _cli(capsys, *argv):
-    from certificates.cli import main
-
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 def test_group_keys_in_a_spec_certify_check_and_bind(tmp_path, capsys):
     from certificates.spec import load_dmp_spec
 
-    spec = _spec(tmp_path, GROUP_SPEC)
+    spec = write_spec(tmp_path, GROUP_SPEC)
     cert = tmp_path / "spec.cert.json"
-    code, out, _ = _cli(capsys, "verify", spec, "-o", cert)
+    code, out, _ = run_cli(capsys, "verify", spec, "-o", cert)
     assert code == 0 and "certified (contraction), rate 0.45" in out  # slowed by 2
-    assert _cli(capsys, "check", cert, spec)[0] == 0
+    assert run_cli(capsys, "check", cert, spec)[0] == 0
     # the plan rolls out as the unmodulated sequence, turned, halved, moved and slowed
-    plain = load_dmp_spec(_spec(tmp_path, GROUP_SPEC.replace("  scale: 0.5\n  rotation_deg: "
-                                                             "90\n  offset: [1, 2]\n  "
-                                                             "time_scale: 2\n", ""), "p.yaml"))
+    unmodulated = GROUP_SPEC.replace("  scale: 0.5\n  rotation_deg: 90\n  offset: [1, 2]\n"
+                                     "  time_scale: 2\n", "")
+    assert unmodulated != GROUP_SPEC
+    plain = load_dmp_spec(write_spec(tmp_path, unmodulated, "p.yaml"))
     base = dmp.rollout(plain.plan, dt=2e-3, t_end=1.0)
     moved = dmp.rollout(load_dmp_spec(spec).plan, dt=4e-3, t_end=2.0)
     R = dmp.rotation_2d(90.0)
     assert np.abs(moved.y - (0.5 * base.y @ R.T + [1, 2])).max() <= 1e-9 * _extent(base)
     # a changed group offset makes the certificate stale
-    other = _spec(tmp_path, GROUP_SPEC.replace("offset: [1, 2]", "offset: [1, 2.5]"), "o.yaml")
-    code, out, _ = _cli(capsys, "check", cert, other)
+    other = write_spec(tmp_path, GROUP_SPEC.replace("offset: [1, 2]", "offset: [1, 2.5]"), "o.yaml")
+    code, out, _ = run_cli(capsys, "check", cert, other)
     assert code == 1 and "stale" in out
 
 
@@ -177,8 +163,8 @@ def test_group_keys_in_a_spec_certify_check_and_bind(tmp_path, capsys):
     (("rotation_deg: 90", "rotation: [[1, 0], [0, -1]]"), "plan.rotation"),
 ])
 def test_bad_group_keys_name_the_node(tmp_path, capsys, edit, fragment):
-    spec = _spec(tmp_path, GROUP_SPEC.replace(*edit))
-    code, out, err = _cli(capsys, "verify", spec)
+    spec = write_spec(tmp_path, GROUP_SPEC.replace(*edit))
+    code, out, err = run_cli(capsys, "verify", spec)
     assert code == 2 and fragment in err and len(err.strip().splitlines()) == 1, err
 
 
@@ -200,9 +186,9 @@ def test_nested_modulations_out_of_range_name_the_file(tmp_path, capsys):
     node = "{primitive: A}"
     for _ in range(27):
         node = f"{{parallel: [{node}], scale: 1.0e+12}}"
-    spec = _spec(tmp_path, "primitives:\n  A: {kind: discrete, demo: DEMOS/A.csv}\n"
+    spec = write_spec(tmp_path, "primitives:\n  A: {kind: discrete, demo: DEMOS/A.csv}\n"
                  f"plan: {node}\n")
-    code, out, err = _cli(capsys, "verify", spec)
+    code, out, err = run_cli(capsys, "verify", spec)
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert str(spec) in err and "plan" in err and "out-of-range scale" in err
 
