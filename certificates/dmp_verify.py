@@ -82,7 +82,8 @@ def verify_dmp_spec(path: Path, args) -> int:
     if cert_ok and cert.property == "transverse_contraction":  # paper Remark 1
         summary["periodic"] = periodic_promise(spec.plan, cert, system).to_json()
     if cert_ok:  # issue #17: the guarantee in the movement's own units
-        summary["envelopes"] = {"push": _push_envelope(system, opts, spec.dt).to_json()}
+        push = _push_envelope(system, opts, spec.dt)
+        summary["envelopes"] = {"push": push.to_json()}
     if args.output:
         write_text_atomic(args.output, json.dumps(doc, indent=1) + "\n")
     if args.report:
@@ -95,7 +96,7 @@ def verify_dmp_spec(path: Path, args) -> int:
         print(_headline(summary))
         if cert_ok:
             if "envelopes" in summary:
-                print("  push: " + _push_envelope(system, opts, spec.dt).text())
+                print("  push: " + push.text())
             print("  promise: " + promise_text(cert.property, float(cert.rate), cert.cond,
                                                dmp=True))
             if _has_sequence(spec.plan):
