@@ -28,6 +28,7 @@ prove each part once and combine:
 
 from __future__ import annotations
 
+import time
 from fractions import Fraction
 from functools import lru_cache
 
@@ -135,6 +136,7 @@ def _exactly(one, proposal, tau, cond_bound) -> Certificate | None:
     from contraction.as_written import exact_jacobian
     from contraction.exact import condition_bound, dyadic_above, is_positive_definite
 
+    t0 = time.perf_counter()
     metric, rate1 = proposal
     A = exact_jacobian(one)
     if A is None or len(metric) != 2 or not is_positive_definite(metric):
@@ -156,7 +158,8 @@ def _exactly(one, proposal, tau, cond_bound) -> Certificate | None:
                         "with 1/tau), re-decided here",
                         "A^T M + M A + 2 rate M < 0 exactly (rational LDL^T, on the exact "
                         "Jacobian of this tau's graph)",
-                        f"cond(M) <= {cond:.6g} from exact eigenvalue bounds"])
+                        f"cond(M) <= {cond:.6g} from exact eigenvalue bounds"],
+                timings={"exact_decision": time.perf_counter() - t0})
     return None
 
 

@@ -225,6 +225,18 @@ def test_transformation_rate_grows_with_the_cond_bound():
     assert not transformation_certificate(100.0, 25.0, 1.0, 2, 10.0).certified
 
 
+def test_transformation_certificate_times_both_paths():
+    """The search (first tau) and the re-decided scaled metric (second tau) both record how
+    long they took: the report's Timings table must not depend on which ran first."""
+    from dmp.certify import transformation_certificate
+
+    searched = transformation_certificate(100.0, 27.0, 1.0, 2, 1e4)
+    scaled = transformation_certificate(100.0, 27.0, 3.0, 2, 1e4)
+    assert scaled.method == "exact:scaled-metric", scaled.method
+    for cert in (searched, scaled):
+        assert cert.certified and cert.timings and all(v >= 0 for v in cert.timings.values())
+
+
 PRECONDITIONS = {
     "negative weight": ("weight: 0.6", "weight: -0.6", "parallel[0].weight"),
     "not orthonormal": ("rotation_deg: 30", "rotation: [[1, 1], [0, 1]]", "orthonormal"),
