@@ -102,3 +102,56 @@ def exp_upper(x) -> np.ndarray:
         more = m > step
         b = np.where(more, up(b * b), b)
     return b
+
+
+def sum_lower(x, axis=-1) -> np.ndarray:
+    """A lower bound of the exact sum of nonnegative floats along `axis` (`sum_upper`'s
+    twin: the computed sum times (1 - 2 n u), rounded down)."""
+    x = np.asarray(x, float)
+    n = x.shape[axis] if x.ndim else 1
+    return np.maximum(down(down(np.sum(x, axis=axis)) * (1.0 - 2.0 * (n + 1) * 2.0**-53)), 0.0)
+
+
+def sum_interval(a, axis=-1):
+    """An enclosure of the exact sum of intervals along `axis`, signs mixed: each float sum
+    errs by at most ``2 (n + 1) u sum |x_i|`` (as in `sum_upper`), added outward."""
+    lo, hi = (np.asarray(v, float) for v in a)
+    n = lo.shape[axis] if lo.ndim else 1
+    g = 2.0 * (n + 1) * 2.0**-53
+    with np.errstate(over="ignore", invalid="ignore"):
+        err_lo = up(sum_upper(np.abs(lo), axis=axis) * g)
+        err_hi = up(sum_upper(np.abs(hi), axis=axis) * g)
+        return down(down(np.sum(lo, axis=axis)) - err_lo), up(up(np.sum(hi, axis=axis)) + err_hi)
+
+
+def exp_lower(x) -> np.ndarray:
+    """Elementwise lower bound of exp(x) for x <= 0 (0 below -700), `exp_upper`'s twin.
+
+    With u = -x / 2^m <= 1/16, the alternating series gives ``e^-u >= 1 - u + u^2/2 -
+    u^3/6 + u^4/24 - u^5/120`` (it stops after a negative term, and its terms decrease),
+    each operation rounded down; squaring m times rounded down keeps a lower bound
+    (everything is positive), within a relative ``|x| 2e-9`` of e^x.
+    """
+    x = np.minimum(np.asarray(x, float), 0.0)
+    dead = x < -700.0
+    mag = -np.maximum(x, -700.0)
+    m = np.zeros(x.shape, dtype=int)
+    big = mag > 1.0 / 16
+    m[big] = np.ceil(np.log2(mag[big] * 16.0)).astype(int)
+    u = np.ldexp(mag, -m)
+    m = np.where(u > 1.0 / 16, m + 1, m)
+    u = np.ldexp(mag, -m)
+    # positive terms rounded down, negative ones bounded from above and subtracted
+    u2_lo, u2_hi = down(u * u), up(u * u)
+    u3_hi = up(u2_hi * u)
+    u4_lo = down(down(u2_lo * u) * u)
+    u5_hi = up(up(u3_hi * u) * u)
+    t = down(1.0 - u)
+    t = down(t + down(u2_lo / 2.0))
+    t = down(t - up(u3_hi / 6.0))
+    t = down(t + down(u4_lo / 24.0))
+    b = np.maximum(down(t - up(u5_hi / 120.0)), 0.0)
+    for step in range(int(m.max(initial=0))):
+        more = m > step
+        b = np.where(more, down(b * b), b)
+    return np.where(dead, 0.0, b)

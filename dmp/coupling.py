@@ -128,7 +128,42 @@ def discrete_coupling_bound(weights: np.ndarray, alpha_s: float, cells: int = DE
     w = np.asarray(weights, float)
     c, h = basis.gaussian_centres(w.shape[0], alpha_s)
     edges = np.linspace(s_range[0], s_range[1], cells + 1)
-    s0, s1 = edges[:-1, None], edges[1:, None]  # (cells, 1): the cells, exactly
+    ref, q, da = gaussian_cells(c, h, edges[:-1], edges[1:])
+    dbar = fi.sum_upper(up(q * da), axis=1)[:, None]
+    wn = _norms_upper(w)  # (N,)
+    part0 = np.minimum(fi.sum_upper(up(wn[None, :] * q), axis=1), wn.max())
+    dw = _pair_norms_upper(w)[ref]  # (cells, N): ||w_i - w_k||
+    part1 = fi.sum_upper(up(up(dw * q) * up(da + dbar)), axis=1)
+    smax = np.maximum(np.abs(edges[:-1]), np.abs(edges[1:]))
+    total = up(part0 + up(smax * part1))
+    best = float(total.max(initial=0.0))
+    if not math.isfinite(best):
+        raise BeyondRange("the phase coupling bound is beyond the float range (weights or "
+                          "alpha_s too large)")
+    return _round_up(best)
+
+
+def gaussian_cells(c: np.ndarray, h: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """Per cell of the phase, rigorous upper bounds of the normalised Gaussian basis and of
+    its exponents' slopes.
+
+    Parameters
+    ----------
+    c, h : ndarray, shape (N,)
+        Centres and widths (`dmp.basis.gaussian_centres`), ``a_i = -h_i (s - c_i)^2``.
+    lo, hi : ndarray, shape (C,)
+        The cells ``[lo, hi]`` (floats, exact).
+
+    Returns
+    -------
+    ref : ndarray of int, shape (C,)
+        The reference basis k of each cell (nearest centre).
+    q : ndarray, shape (C, N)
+        ``q_i <= min(1, exp(sup_cell (a_i - a_k)))``.
+    da : ndarray, shape (C, N)
+        ``|a_i'| = |2 h_i (s - c_i)|`` bounded over the cell.
+    """
+    s0, s1 = lo[:, None], hi[:, None]  # (cells, 1): the cells, exactly
     ref = np.argmin(np.abs(c[None, :] - 0.5 * (s0 + s1)), axis=1)  # basis k per cell
     hk, ck = point(h[ref][:, None]), point(c[ref][:, None])  # (cells, 1)
     hi, ci = point(h[None, :]), point(c[None, :])  # (1, N)
@@ -164,18 +199,7 @@ def discrete_coupling_bound(weights: np.ndarray, alpha_s: float, cells: int = DE
     dist = np.maximum(dist, np.maximum(np.abs(fi.sub(point(s1), ci)[0]),
                                        np.abs(fi.sub(point(s1), ci)[1])))
     da = up(up(2.0 * h[None, :]) * dist)
-    dbar = fi.sum_upper(up(q * da), axis=1)[:, None]
-    wn = _norms_upper(w)  # (N,)
-    part0 = np.minimum(fi.sum_upper(up(wn[None, :] * q), axis=1), wn.max())
-    dw = _pair_norms_upper(w)[ref]  # (cells, N): ||w_i - w_k||
-    part1 = fi.sum_upper(up(up(dw * q) * up(da + dbar)), axis=1)
-    smax = np.maximum(np.abs(edges[:-1]), np.abs(edges[1:]))
-    total = up(part0 + up(smax * part1))
-    best = float(total.max(initial=0.0))
-    if not math.isfinite(best):
-        raise BeyondRange("the phase coupling bound is beyond the float range (weights or "
-                          "alpha_s too large)")
-    return _round_up(best)
+    return ref, q, da
 
 
 def _norms_upper(w: np.ndarray) -> np.ndarray:
