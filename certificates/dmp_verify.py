@@ -82,8 +82,10 @@ def verify_dmp_spec(path: Path, args) -> int:
     if cert_ok and cert.property == "transverse_contraction":  # paper Remark 1
         summary["periodic"] = periodic_promise(spec.plan, cert, system).to_json()
     if cert_ok:  # issue #17: the guarantee in the movement's own units
-        push = _push_envelope(system, opts, spec.dt)
-        summary["envelopes"] = {"push": push.to_json()}
+        from dmp.phase_envelope import phase_envelope
+
+        push, phase = _push_envelope(system, opts, spec.dt), phase_envelope(spec.plan)
+        summary["envelopes"] = {"push": push.to_json(), "phase": phase.to_json()}
     if args.output:
         write_text_atomic(args.output, json.dumps(doc, indent=1) + "\n")
     if args.report:
@@ -97,6 +99,7 @@ def verify_dmp_spec(path: Path, args) -> int:
         if cert_ok:
             if "envelopes" in summary:
                 print("  push: " + push.text())
+                print("  phase: " + phase.text())
             print("  promise: " + promise_text(cert.property, float(cert.rate), cert.cond,
                                                dmp=True))
             if _has_sequence(spec.plan):

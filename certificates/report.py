@@ -255,19 +255,23 @@ def build_report(doc: dict, cert_path=None, progress=None, verdict=None) -> Repo
 
 
 def _push_row(rep, spec) -> None:
-    """The push envelope (#17) next to the rate: what the certificate promises in the
-    movement's units (`dmp.envelope`)."""
+    """The push and phase envelopes (#17) next to the rate: what the certificate promises
+    in the movement's units (`dmp.envelope`, `dmp.phase_envelope`)."""
     from dmp.compose import build
     from dmp.envelope import push_envelope
+    from dmp.phase_envelope import phase_envelope
 
     try:
         d = build(spec.plan)
         env = push_envelope(d.alpha_z, d.beta_z, d.tau, dt=spec.dt)
+        phase = phase_envelope(spec.plan)
     except (InputError, ValueError) as err:
         rep.notes.append(f"No push envelope: {_first_line(err)}")
         return
     at = next(i for i, (k, _) in enumerate(rep.summary) if k == "rate") + 1
     rep.summary.insert(at, ("push (position and velocity bumped)", env.text()))
+    rep.summary.insert(at + 1, ("phase (a delay, or an oscillator's phase jump)",
+                                phase.text()))
 
 
 def _is_dmp(doc) -> bool:
