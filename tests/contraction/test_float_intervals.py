@@ -57,6 +57,30 @@ def test_exp_upper_bounds_exp_from_above_and_closely():
     assert fi.exp_upper(np.array([-1000.0]))[0] >= float(mpmath.exp(-1000))
 
 
+def test_exp_lower_bounds_exp_from_below_and_closely():
+    x = np.concatenate([-np.abs(RNG.normal(size=200)) * 10.0 ** RNG.uniform(-8, 2.8, 200),
+                        [0.0, -1e-300, -700.0, -699.999, -1.0 / 16, -0.0625000001, -800.0]])
+    b = fi.exp_lower(x)
+    mpmath.mp.prec = 200
+    for v, bound in zip(x, b, strict=True):
+        e = mpmath.exp(mpmath.mpf(v))
+        assert 0 <= mpmath.mpf(bound) <= e
+        if v >= -700:
+            assert mpmath.mpf(bound) >= e * (1 - mpmath.mpf("3e-9") * max(1, abs(v)))
+
+
+def test_sum_lower_and_sum_interval_enclose_the_exact_sums():
+    x = np.abs(RNG.normal(size=(20, 500))) * 10.0 ** RNG.uniform(-5, 5, (20, 500))
+    for row, lo in zip(x, fi.sum_lower(x, axis=1), strict=True):
+        assert Fraction(lo) <= sum(Fraction(v) for v in row)
+    lo = RNG.normal(size=(20, 500)) * 10.0 ** RNG.uniform(-5, 5, (20, 500))
+    hi = lo + np.abs(RNG.normal(size=lo.shape))
+    s_lo, s_hi = fi.sum_interval((lo, hi), axis=1)
+    for a, b, sl, sh in zip(lo, hi, s_lo, s_hi, strict=True):
+        assert Fraction(sl) <= sum(Fraction(v) for v in a)
+        assert sum(Fraction(v) for v in b) <= Fraction(sh)
+
+
 @pytest.mark.parametrize("name", ["A", "B", "L", "R"])
 def test_fast_coupling_bound_is_a_bound_and_close_to_the_reference(prims, name):
     from dmp import basis
