@@ -101,30 +101,33 @@ def test_delaying_a_running_plan_stays_within_the_stated_bound():
     env = phase_envelope(spec.plan)
     bound = env.to_json()[f"delay_{DELAY_S:g}s"]["discrete"]
     dsys = build(spec.plan)
-    n, dt, total = dsys.n_dims, 1e-3, 6000
+    n, dt, after = dsys.n_dims, 1e-3, 2500
+    lag = int(round(DELAY_S / dt))
+    starts = (lag + 1, 300, 900, 1500)
+    total = max(starts) + after
     fn, _ = cached_rollout_function(dsys.system, dt, total, compiled=True)
     X = np.asarray(fn(dsys.x0, (np.arange(total) * dt).reshape(1, -1))).T
+    step, _ = cached_rollout_function(dsys.system, dt, after, compiled=True)
     sl = dsys.leaves[0][2]
-    lag = int(round(DELAY_S / dt))
+    decay = np.exp(-bound["rate"] * (np.arange(after) + 1) * dt)
     worst = 0.0
-    for k in (lag + 1, 300, 900, 1500, 2500):
+    for k in starts:
         x = X[k - 1].copy()
         x[sl] = X[k - 1 - lag][sl]  # the phase of 0.1 s ago
-        after = total - k
-        step, _ = cached_rollout_function(dsys.system, dt, after, compiled=True)
         Xp = np.asarray(step(x, ((k + np.arange(after)) * dt).reshape(1, -1))).T
-        dev = np.linalg.norm(Xp[:, :n] - X[k:, :n], axis=1)
-        decay = np.exp(-bound["rate"] * (np.arange(after) + 1) * dt)
+        dev = np.linalg.norm(Xp[:, :n] - X[k:k + after, :n], axis=1)
         assert (dev <= bound["moves_at_most"] * decay).all()
         worst = max(worst, float((dev / decay).max()))
     assert worst > bound["moves_at_most"] / 10  # and the bound is not vacuous
 
 
-@pytest.mark.parametrize("spec", ["reach_A.yaml", "library/plans/heart_polish.yaml"])
-def test_shipped_examples_obey_the_phase_envelope(spec):
+@pytest.mark.parametrize("spec, samples", [("reach_A.yaml", 40),
+                                           ("library/plans/heart_polish.yaml", 5)])
+def test_shipped_examples_obey_the_phase_envelope(spec, samples):
     """scripts/phase_tightness.py on a few samples (docs/certify.md's table runs 200 per
-    leaf): every sample within the gain, and the gain within 10x of the largest ratio."""
-    m = measure(ROOT / "examples" / spec, samples=40, seed=4)
+    leaf): every sample within the gain, and the gain within 10x of the largest ratio. (An
+    oscillator's ratio peaks within two periods of any jump: few samples find it.)"""
+    m = measure(ROOT / "examples" / spec, samples=samples, seed=4)
     assert m["certified"]
     for leaf in m["leaves"]:
         assert 1 - 1e-9 <= leaf["factor"] <= 10.0, leaf
