@@ -65,7 +65,9 @@ def test_dmp_report(certs, tmp_path, capsys):
                   "Checks", "Timings", f"{doc['rate']['exact']}", f"{cond:.6g}",
                   f"{math.sqrt(cond):.6g}", "0:A.s in [0, 1]", "certified envelope",
                   "times above the largest measured ratio",
-                  "push (position and velocity bumped)", "whatever its size and direction"):
+                  "push (position and velocity bumped)", "whatever its size and direction",
+                  "phase (a delay, or an oscillator&#x27;s phase jump)",
+                  "delaying the discrete phases by 0.1 s moves the position by at most"):
         assert label in page, label
     # the transformation metric: searched (LMI), or an earlier search's metric re-decided
     # for this tau; which one depends on what ran before in the process
