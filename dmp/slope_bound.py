@@ -98,6 +98,37 @@ def forcing_slope_bound(kind: str, weights: np.ndarray, alpha_s: float = 1.0) ->
     return Fraction(math.nextafter(best, math.inf))
 
 
+def forcing_sup_bound(kind: str, weights: np.ndarray, alpha_s: float = 1.0,
+                      cells: int = 4096) -> Fraction:
+    """Rigorous upper bound of ``sup_theta ||F(theta)||_2`` over the whole phase: the value
+    enclosed at each cell's midpoint plus the cell's half width times
+    `forcing_slope_bound` (mean value theorem).
+
+    Parameters and return as `forcing_slope_bound`.
+    """
+    w = np.asarray(weights, float)
+    if kind not in ("discrete", "rhythmic"):
+        raise ValueError(f"unknown forcing kind {kind!r}")
+    slope = float(forcing_slope_bound(kind, w, alpha_s))
+    edges = np.linspace(0.0, 1.0 if kind == "discrete" else PERIOD_COVER, cells + 1)
+    mid, rad = _midpoints(edges[:-1], edges[1:])
+    if kind == "discrete":
+        c, h = basis.gaussian_centres(w.shape[0], alpha_s)
+        a = _gaussian_at(c, h, mid)[0]
+        mu = point(mid[:, None])
+    else:
+        c, h = basis.von_mises_centres(w.shape[0])
+        cos_c, sin_c = basis.von_mises_cos_sin(c)
+        a = _von_mises_at(cos_c, sin_c, h, *_cos_sin(mid))[0]
+        mu = point(np.ones((len(mid), 1)))
+    value = _norm_upper(_weighted(w, fi.mul(_normalised(a), mu)))
+    with np.errstate(over="ignore", invalid="ignore"):
+        best = float(up(value + up(rad * slope)).max(initial=0.0))
+    if not math.isfinite(best):
+        raise BeyondRange("the forcing bound is beyond the float range")
+    return Fraction(math.nextafter(best, math.inf))
+
+
 def _split(lo, hi):
     """Each cell [lo, hi] cut into SPLIT float cells that cover it (ends kept exactly)."""
     t = np.linspace(0.0, 1.0, SPLIT + 1)
@@ -200,14 +231,19 @@ def _abs_upper(iv):
     return np.maximum(np.abs(iv[0]), np.abs(iv[1]))
 
 
-def _first_two_at(w, a, d1, d2, mu, dmu):
-    """Enclosures of F' and F'' at P points from the exponents' there, (P, n) each."""
+def _normalised(a):
+    """Enclosures of ``q_i = e^{a_i} / sum_j e^{a_j}`` from those of the a_i, (P, N)."""
     shift = a[1].max(axis=1, keepdims=True)  # a_i - shift <= 0 exactly
     x = fi.sub(a, point(shift))
     e = (fi.exp_lower(x[0]), np.minimum(fi.exp_upper(np.minimum(x[1], 0.0)), 1.0))
     den = (fi.sum_lower(e[0], axis=1)[:, None], fi.sum_upper(e[1], axis=1)[:, None])
     with np.errstate(divide="ignore"):
-        q = (fi.down(e[0] / den[1]), np.minimum(up(e[1] / den[0]), 1.0))
+        return fi.down(e[0] / den[1]), np.minimum(up(e[1] / den[0]), 1.0)
+
+
+def _first_two_at(w, a, d1, d2, mu, dmu):
+    """Enclosures of F' and F'' at P points from the exponents' there, (P, n) each."""
+    q = _normalised(a)
 
     def mean(v):  # <v> = sum_j q_j v_j, as a column
         m = fi.sum_interval(fi.mul(q, v), axis=1)

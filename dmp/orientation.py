@@ -1,0 +1,234 @@
+"""Orientation primitives on SO(3): a DMP on the rotation vector to the goal (issue #16).
+
+Formulation (Koutras and Doulgeri, "A correct formulation for the orientation dynamic
+movement primitives", the paper's koutras2020correct): the orientation R(t) is written as
+
+    R(t) = Exp(v(t)) R_c,      v = Log(R R_c^T)  (the world-frame rotation vector to R_c)
+
+with R_c the centre (the goal of a discrete movement, the mean orientation of a rhythmic
+one), and the DMP is the positional one on v in R^3, goal 0 (discrete) or the demo's mean
+chart point (rhythmic). Ude et al. (2014) write the transformation system on the
+quaternion error and the angular velocity instead; that system is not linear in any
+coordinates, and its stability argument needs the error below pi at all times without a
+proof that it stays there. Here the dynamics of (v, z, phase) are exactly a positional
+DMP's: linear in (v, z), so every positional certificate (contraction, rate, metric,
+push and phase envelopes) holds for v verbatim, and the movement on SO(3) follows:
+
+- Exp maps the open ball ||v|| < pi diffeomorphically onto SO(3) minus the rotations by
+  pi from R_c (its cut locus), and ||v|| is the geodesic distance (angle) of R from R_c;
+- on that ball Exp is 1-Lipschitz, ``angle(Exp(v1) Exp(v2)^T) <= ||v1 - v2||`` (SO(3) with
+  its bi-invariant metric has nonnegative curvature and no conjugate point before 2 pi;
+  `tests/orientation` checks it on samples), so two orientation motions approach each
+  other at least as fast as their chart coordinates do.
+
+A certificate states a geodesic ball ``B(R_c, rho)``, rho < pi, and needs the motion to
+stay in it (`dmp.invariance` proves a bound of ||v(t)||); a rollout that leaves the ball
+is refused as uncertified, never wrapped. Modulation: a rotation P acts on the left,
+``R(t) -> P R(t)``, which maps v to P v and R_c to P R_c (``P Exp(v) P^T = Exp(P v)``):
+the positional rotation of the chart primitive, so a pose rotated by P moves rigidly in
+the world frame (position and orientation alike). A right rotation (a tool-frame change)
+would leave v alone and is not offered yet.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from contraction.errors import InputError
+from dmp import quaternion as qt
+from dmp.primitive import Primitive, primitive_from_dict
+
+CHART_DIMS = ("rx", "ry", "rz")
+FORMAT = "cdmp-orientation-primitive"
+FORMAT_VERSION = 1
+#: Demos and certified regions must keep this far from the cut locus (rad): the chart's
+#: derivatives grow without bound as ||v|| -> pi.
+CUT_MARGIN = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class OrientationPrimitive:
+    """A learned orientation primitive: a 3-D positional primitive on the chart at `centre`.
+
+    Attributes
+    ----------
+    chart : Primitive
+        The DMP on ``v = Log(R R_c^T)``, shape n = 3 (dims ``rx, ry, rz``).
+    centre : ndarray, shape (4,)
+        R_c as a unit quaternion (w, x, y, z), w >= 0.
+    """
+
+    chart: Primitive
+    centre: np.ndarray
+
+    @property
+    def kind(self) -> str:
+        return self.chart.kind
+
+    @property
+    def name(self) -> str:
+        return self.chart.name
+
+    def modulate(self, rotation=None, time_scale: float = 1.0, scale: float = 1.0):
+        """This movement rotated on the left by `rotation` (3x3, or a unit quaternion),
+        `time_scale` times slower, its rotation vectors scaled by `scale`."""
+        return OrientationNode(self, _rotation(rotation), float(time_scale), float(scale))
+
+    def to_dict(self) -> dict:
+        return {"format": FORMAT, "version": FORMAT_VERSION,
+                "centre": [float(x) for x in self.centre], "chart": self.chart.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d, source: str = "orientation primitive") -> OrientationPrimitive:
+        if not isinstance(d, dict) or d.get("format") != FORMAT:
+            raise InputError(source, "format", f"expected {FORMAT!r}")
+        if d.get("version") != FORMAT_VERSION:
+            raise InputError(source, "version", f"expected {FORMAT_VERSION}")
+        chart = primitive_from_dict(d.get("chart"), source)
+        if chart.n_dims != 3:
+            raise InputError(source, "chart.weights", "expected 3 dimensions (rx, ry, rz)")
+        return cls(chart, _unit(d.get("centre"), source, "centre"))
+
+
+@dataclass(frozen=True, eq=False)
+class OrientationNode:
+    """An orientation primitive with its modulation (left rotation P, time scale, scale)."""
+
+    primitive: OrientationPrimitive
+    rotation: np.ndarray
+    time_scale: float = 1.0
+    scale: float = 1.0
+
+    @property
+    def centre(self) -> np.ndarray:
+        """P R_c: the chart centre of the modulated movement."""
+        return qt.multiply(qt.from_matrix(self.rotation), self.primitive.centre)
+
+    def chart_node(self):
+        """The positional node on the chart at `centre` (v -> a P v)."""
+        return self.primitive.chart.modulate(scale=self.scale, rotation=self.rotation,
+                                             time_scale=self.time_scale)
+
+
+@dataclass(frozen=True)
+class OrientationTrajectory:
+    """t (T,), q (T, 4) unit quaternions, omega (T, 3) angular velocity in the world frame,
+    v (T, 3) the chart coordinates, centre (4,)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    omega: np.ndarray
+    v: np.ndarray
+    centre: np.ndarray
+
+
+def learn_orientation(t, q, kind: str = "discrete", centre=None, *, name: str = "",
+                      source: str = "demo", **gains) -> OrientationPrimitive:
+    """Learn an orientation primitive from unit quaternions.
+
+    Parameters
+    ----------
+    t : array_like, shape (P,)
+    q : array_like, shape (P, 4)
+        Unit quaternions (w, x, y, z), continuous (`dmp.orientation_io` unwraps signs).
+    kind : {"discrete", "rhythmic"}
+    centre : array_like, shape (4,), optional
+        The chart centre R_c: by default the last sample (discrete: the goal) or the mean
+        orientation (rhythmic, `mean_orientation`).
+    gains : alpha_z, beta_z, alpha_s, n_basis, gamma, period (as `dmp.learn`)
+
+    Returns
+    -------
+    OrientationPrimitive
+    """
+    from dmp.learn import learn
+
+    q = np.asarray(q, float)
+    if q.ndim != 2 or q.shape[1] != 4 or not np.all(np.isfinite(q)):
+        raise InputError(source, "q", f"expected finite quaternions of shape (P, 4), got "
+                         f"{q.shape}")
+    norms = np.linalg.norm(q, axis=1)
+    if np.abs(norms - 1).max() > 1e-6:
+        raise InputError(source, "q", f"expected unit quaternions (|q| - 1 up to "
+                         f"{np.abs(norms - 1).max():.2g}; dmp.orientation_io normalises)")
+    if centre is None:
+        centre = q[-1] if kind == "discrete" else mean_orientation(q)
+    centre = _unit(centre, source, "centre")
+    v = qt.to_chart(q, centre)
+    far = float(np.linalg.norm(v, axis=1).max())
+    if far >= math.pi - CUT_MARGIN:
+        raise InputError(source, "q", f"expected every orientation within pi - {CUT_MARGIN:g} "
+                         f"rad of the centre (the chart's cut locus), got {far:.6g} rad")
+    chart = learn(t, v, kind=kind, name=name, source=source, dims=CHART_DIMS, **gains)
+    return OrientationPrimitive(chart, centre)
+
+
+def mean_orientation(q: np.ndarray, iterations: int = 50) -> np.ndarray:
+    """The Karcher mean of unit quaternions (P, 4): the point where the chart vectors of
+    the samples average to zero, by fixed-point iteration from the first sample."""
+    m = _unit(q[0], "quaternions", "q[0]")
+    for _ in range(iterations):
+        step = qt.to_chart(q, m).mean(axis=0)
+        m = qt.from_chart(step, m)
+        if np.linalg.norm(step) < 1e-15:
+            break
+    return m if m[0] >= 0 else -m
+
+
+def rollout_orientation(node, dt: float = 1e-3, t_end: float | None = None,
+                        radius: float = math.pi - CUT_MARGIN, **kw) -> OrientationTrajectory:
+    """Roll out an orientation node (certified-only, as `dmp.rollout`) and map it to SO(3).
+
+    Raises `dmp.UncertifiedError` when the chart node is not certified, and also when the
+    motion leaves the geodesic ball of `radius` around the centre (the region where the
+    chart, and so the certificate, means something): never wrapped around the cut locus.
+    """
+    from dmp.run import UncertifiedError, rollout
+
+    if isinstance(node, OrientationPrimitive):
+        node = node.modulate()
+    if not isinstance(node, OrientationNode):
+        raise TypeError(f"dmp.orientation.rollout_orientation: expected an OrientationPrimitive "
+                        f"or OrientationNode, got {type(node).__name__}")
+    if not 0 < radius < math.pi:
+        raise ValueError(f"radius must lie in (0, pi), got {radius!r}")
+    traj = rollout(node.chart_node(), dt, t_end, **kw)
+    v = traj.y
+    far = np.linalg.norm(v, axis=1)
+    if far.max() >= radius:
+        k = int(np.argmax(far >= radius))
+        raise UncertifiedError(f"the orientation leaves the certified ball of {radius:.6g} rad "
+                               f"around its centre at t = {traj.t[k]:.6g} s (angle "
+                               f"{far[k]:.6g} rad)")
+    centre = node.centre
+    q = qt.from_chart(v, centre)
+    omega = np.einsum("tij,tj->ti", qt.left_jacobian(v), traj.yd)
+    return OrientationTrajectory(traj.t, q, omega, v, centre)
+
+
+def _rotation(rotation) -> np.ndarray:
+    if rotation is None:
+        return np.eye(3)
+    r = np.asarray(rotation, float)
+    if r.shape == (4,):
+        return qt.to_matrix(_unit(r, "rotation", "rotation"))
+    if r.shape != (3, 3) or not np.all(np.isfinite(r)):
+        raise ValueError(f"rotation: expected a 3x3 matrix or a unit quaternion, got shape "
+                         f"{r.shape}")
+    if np.abs(r.T @ r - np.eye(3)).max() > 1e-9 or np.linalg.det(r) <= 0:
+        raise ValueError("rotation: expected an orthonormal 3x3 matrix with det +1")
+    return r
+
+
+def _unit(q, source, field) -> np.ndarray:
+    try:
+        a = np.asarray(q, float)
+    except (TypeError, ValueError):
+        raise InputError(source, field, "expected 4 numbers (w, x, y, z)") from None
+    if a.shape != (4,) or not np.all(np.isfinite(a)) or abs(np.linalg.norm(a) - 1) > 1e-6:
+        raise InputError(source, field, "expected a unit quaternion (w, x, y, z)")
+    a = a / np.linalg.norm(a)
+    return a if a[0] >= 0 else -a
