@@ -42,6 +42,7 @@ from dmp import quaternion as qt
 from dmp.primitive import Primitive, primitive_from_dict
 
 CHART_DIMS = ("rx", "ry", "rz")
+POSITION_DIMS = ("x", "y", "z")
 FORMAT = "cdmp-orientation-primitive"
 FORMAT_VERSION = 1
 #: Demos and certified regions must keep this far from the cut locus (rad): the chart's
@@ -51,18 +52,23 @@ CUT_MARGIN = 1e-3
 
 @dataclass(frozen=True, eq=False)
 class OrientationPrimitive:
-    """A learned orientation primitive: a 3-D positional primitive on the chart at `centre`.
+    """A learned orientation (or pose) primitive: a positional primitive on the chart.
 
     Attributes
     ----------
     chart : Primitive
-        The DMP on ``v = Log(R R_c^T)``, shape n = 3 (dims ``rx, ry, rz``).
+        The DMP on ``(p, v)``: n_position positions (none, or x, y, z for a pose), then
+        the three chart coordinates ``v = Log(R R_c^T)`` (rx, ry, rz); one phase drives
+        all of them.
     centre : ndarray, shape (4,)
         R_c as a unit quaternion (w, x, y, z), w >= 0.
+    n_position : int
+        0 (an orientation primitive) or 3 (a pose primitive).
     """
 
     chart: Primitive
     centre: np.ndarray
+    n_position: int = 0
 
     @property
     def kind(self) -> str:
@@ -72,13 +78,21 @@ class OrientationPrimitive:
     def name(self) -> str:
         return self.chart.name
 
-    def modulate(self, rotation=None, time_scale: float = 1.0, scale: float = 1.0):
-        """This movement rotated on the left by `rotation` (3x3, or a unit quaternion),
-        `time_scale` times slower, its rotation vectors scaled by `scale`."""
-        return OrientationNode(self, _rotation(rotation), float(time_scale), float(scale))
+    @property
+    def orientation(self) -> slice:
+        """The chart coordinates' slice of the state's positions."""
+        return slice(self.n_position, self.n_position + 3)
+
+    def modulate(self, rotation=None, time_scale: float = 1.0, scale: float = 1.0,
+                 offset=None):
+        """This movement rotated on the left by `rotation` (3x3, or a unit quaternion;
+        positions and orientations alike), `time_scale` times slower; `scale` multiplies an
+        orientation primitive's rotation vectors, `offset` moves a pose's positions."""
+        return OrientationNode(self, _rotation(rotation), float(time_scale), float(scale),
+                               None if offset is None else np.asarray(offset, float))
 
     def to_dict(self) -> dict:
-        return {"format": FORMAT, "version": FORMAT_VERSION,
+        return {"format": FORMAT, "version": FORMAT_VERSION, "n_position": self.n_position,
                 "centre": [float(x) for x in self.centre], "chart": self.chart.to_dict()}
 
     @classmethod
@@ -87,20 +101,40 @@ class OrientationPrimitive:
             raise InputError(source, "format", f"expected {FORMAT!r}")
         if d.get("version") != FORMAT_VERSION:
             raise InputError(source, "version", f"expected {FORMAT_VERSION}")
+        n_pos = d.get("n_position", 0)
+        if n_pos not in (0, 3):
+            raise InputError(source, "n_position", "expected 0 (orientation) or 3 (pose)")
         chart = primitive_from_dict(d.get("chart"), source)
-        if chart.n_dims != 3:
-            raise InputError(source, "chart.weights", "expected 3 dimensions (rx, ry, rz)")
-        return cls(chart, _unit(d.get("centre"), source, "centre"))
+        if chart.n_dims != n_pos + 3:
+            raise InputError(source, "chart.weights", f"expected {n_pos + 3} dimensions")
+        return cls(chart, _unit(d.get("centre"), source, "centre"), n_pos)
 
 
 @dataclass(frozen=True, eq=False)
 class OrientationNode:
-    """An orientation primitive with its modulation (left rotation P, time scale, scale)."""
+    """An orientation or pose primitive with its modulation: left rotation P (positions
+    and orientations), time scale, scale (orientation primitives), offset (poses)."""
 
     primitive: OrientationPrimitive
     rotation: np.ndarray
     time_scale: float = 1.0
     scale: float = 1.0
+    offset: np.ndarray | None = None
+
+    def __post_init__(self):
+        pose = self.primitive.n_position > 0
+        if pose and self.scale != 1.0:
+            raise ValueError("scale: a pose's positions and rotation angles would scale "
+                             "alike; scale its position primitive instead (not supported on "
+                             "poses)")
+        if self.offset is not None and (not pose or self.offset.shape != (3,)
+                                        or not np.all(np.isfinite(self.offset))):
+            raise ValueError("offset: expected 3 finite numbers, and only on a pose (an "
+                             "orientation is moved by rotation)")
+
+    @property
+    def n_position(self) -> int:
+        return self.primitive.n_position
 
     @property
     def centre(self) -> np.ndarray:
@@ -108,26 +142,34 @@ class OrientationNode:
         return qt.multiply(qt.from_matrix(self.rotation), self.primitive.centre)
 
     def chart_node(self):
-        """The positional node on the chart at `centre` (v -> a P v)."""
-        return self.primitive.chart.modulate(scale=self.scale, rotation=self.rotation,
-                                             time_scale=self.time_scale)
+        """The positional node on the chart at `centre`: ``(p, v) -> (P p + b, a P v)``."""
+        n_pos = self.primitive.n_position
+        R = np.kron(np.eye(1 + (n_pos > 0)), self.rotation)
+        offset = None
+        if self.offset is not None:
+            offset = np.concatenate([self.offset, np.zeros(3)])
+        return self.primitive.chart.modulate(scale=self.scale, rotation=R,
+                                             time_scale=self.time_scale, offset=offset)
 
 
 @dataclass(frozen=True)
 class OrientationTrajectory:
     """t (T,), q (T, 4) unit quaternions, omega (T, 3) angular velocity in the world frame,
-    v (T, 3) the chart coordinates, centre (4,)."""
+    v (T, 3) the chart coordinates, centre (4,); for a pose also p, pd (T, 3)."""
 
     t: np.ndarray
     q: np.ndarray
     omega: np.ndarray
     v: np.ndarray
     centre: np.ndarray
+    p: np.ndarray | None = None
+    pd: np.ndarray | None = None
 
 
-def learn_orientation(t, q, kind: str = "discrete", centre=None, *, name: str = "",
+def learn_orientation(t, q, kind: str = "discrete", centre=None, *, p=None, name: str = "",
                       source: str = "demo", **gains) -> OrientationPrimitive:
-    """Learn an orientation primitive from unit quaternions.
+    """Learn an orientation primitive from unit quaternions, or a pose primitive from
+    quaternions and positions (one phase for both).
 
     Parameters
     ----------
@@ -138,6 +180,8 @@ def learn_orientation(t, q, kind: str = "discrete", centre=None, *, name: str = 
     centre : array_like, shape (4,), optional
         The chart centre R_c: by default the last sample (discrete: the goal) or the mean
         orientation (rhythmic, `mean_orientation`).
+    p : array_like, shape (P, 3), optional
+        Positions: a pose primitive.
     gains : alpha_z, beta_z, alpha_s, n_basis, gamma, period (as `dmp.learn`)
 
     Returns
@@ -162,8 +206,24 @@ def learn_orientation(t, q, kind: str = "discrete", centre=None, *, name: str = 
     if far >= math.pi - CUT_MARGIN:
         raise InputError(source, "q", f"expected every orientation within pi - {CUT_MARGIN:g} "
                          f"rad of the centre (the chart's cut locus), got {far:.6g} rad")
-    chart = learn(t, v, kind=kind, name=name, source=source, dims=CHART_DIMS, **gains)
-    return OrientationPrimitive(chart, centre)
+    # the principal Log jumps where the motion crosses the cut locus between two samples
+    # (a step of the chart far longer than the turn itself): never learn that jump
+    turn = qt.angle(qt.multiply(q[1:], qt.conjugate(q[:-1])))
+    jump = np.linalg.norm(np.diff(v, axis=0), axis=1) > 2.0 * turn + 1e-9
+    if jump.any():
+        k = int(np.argmax(jump))
+        raise InputError(source, "q", f"expected a motion that does not cross the cut locus "
+                         f"of the chart at its centre (pi rad away), crossed between samples "
+                         f"{k} and {k + 1}")
+    y, dims = v, CHART_DIMS
+    if p is not None:
+        p = np.asarray(p, float)
+        if p.shape != (q.shape[0], 3):
+            raise InputError(source, "p", f"expected positions of shape ({q.shape[0]}, 3), got "
+                             f"{p.shape}")
+        y, dims = np.concatenate([p, v], axis=1), POSITION_DIMS + CHART_DIMS
+    chart = learn(t, y, kind=kind, name=name, source=source, dims=dims, **gains)
+    return OrientationPrimitive(chart, centre, 0 if p is None else 3)
 
 
 def mean_orientation(q: np.ndarray, iterations: int = 50) -> np.ndarray:
@@ -180,7 +240,8 @@ def mean_orientation(q: np.ndarray, iterations: int = 50) -> np.ndarray:
 
 def rollout_orientation(node, dt: float = 1e-3, t_end: float | None = None,
                         radius: float = math.pi - CUT_MARGIN, **kw) -> OrientationTrajectory:
-    """Roll out an orientation node (certified-only, as `dmp.rollout`) and map it to SO(3).
+    """Roll out an orientation or pose node or plan (certified-only, as `dmp.rollout`) and
+    map it to SO(3).
 
     Raises `dmp.UncertifiedError` when the chart node is not certified, and also when the
     motion leaves the geodesic ball of `radius` around the centre (the region where the
@@ -188,15 +249,12 @@ def rollout_orientation(node, dt: float = 1e-3, t_end: float | None = None,
     """
     from dmp.run import UncertifiedError, rollout
 
-    if isinstance(node, OrientationPrimitive):
-        node = node.modulate()
-    if not isinstance(node, OrientationNode):
-        raise TypeError(f"dmp.orientation.rollout_orientation: expected an OrientationPrimitive "
-                        f"or OrientationNode, got {type(node).__name__}")
+    node = as_orientation_node(node, "dmp.orientation.rollout_orientation")
     if not 0 < radius < math.pi:
         raise ValueError(f"radius must lie in (0, pi), got {radius!r}")
     traj = rollout(node.chart_node(), dt, t_end, **kw)
-    v = traj.y
+    o = slice(node.n_position, node.n_position + 3)
+    v = traj.y[:, o]
     far = np.linalg.norm(v, axis=1)
     if far.max() >= radius:
         k = int(np.argmax(far >= radius))
@@ -205,8 +263,25 @@ def rollout_orientation(node, dt: float = 1e-3, t_end: float | None = None,
                                f"{far[k]:.6g} rad)")
     centre = node.centre
     q = qt.from_chart(v, centre)
-    omega = np.einsum("tij,tj->ti", qt.left_jacobian(v), traj.yd)
+    omega = np.einsum("tij,tj->ti", qt.left_jacobian(v), traj.yd[:, o])
+    pos = slice(0, node.n_position)
+    if node.n_position:
+        return OrientationTrajectory(traj.t, q, omega, v, centre, traj.y[:, pos],
+                                     traj.yd[:, pos])
     return OrientationTrajectory(traj.t, q, omega, v, centre)
+
+
+def as_orientation_node(node, where: str):
+    """An `OrientationNode` or plan (`dmp.orientation_plan`) as itself, a primitive as its
+    unmodulated node; TypeError (one line) for anything else."""
+    from dmp.orientation_plan import OrientationPlan
+
+    if isinstance(node, OrientationPrimitive):
+        return node.modulate()
+    if isinstance(node, OrientationNode | OrientationPlan):
+        return node
+    raise TypeError(f"{where}: expected an OrientationPrimitive, OrientationNode or "
+                    f"OrientationPlan, got {type(node).__name__}")
 
 
 def _rotation(rotation) -> np.ndarray:

@@ -29,40 +29,117 @@ from contraction.certificate import CERTIFIED, NOT_CERTIFIED, Certificate
 from contraction.exact import float_above, sqrt_up
 from dmp.compose import build
 from dmp.coupling import rotation_norm_bound
-from dmp.orientation import CUT_MARGIN, OrientationNode, OrientationPrimitive
+from dmp.orientation import CUT_MARGIN, as_orientation_node
 from dmp.structure import structure_checks
 
 METHOD = "orientation:log_chart"
 
 
-def invariance_bound(node: OrientationNode) -> tuple[Fraction | None, str]:
+def invariance_bound(node) -> tuple[Fraction | None, str]:
     """(B, how) with ``||v(t)|| <= B`` for all t >= 0 proven (module docstring), or
-    (None, why not)."""
+    (None, why not), for an orientation or pose node or plan."""
+    from dmp.combine import Modulated, as_node
     from dmp.envelope import push_envelope
-    from dmp.phase_envelope import _critically_damped
-    from dmp.slope_bound import forcing_sup_bound
+    from dmp.phase_envelope import _critically_damped, _leaf_factors
 
-    chart = node.chart_node()
+    node = as_orientation_node(node, "invariance_bound")
+    chart = as_node(node.chart_node(), "invariance_bound")
     dsys = build(chart)
     structure = structure_checks(dsys)
     if isinstance(structure, str):
         return None, f"structure: {structure}"
-    sys_ = _critically_damped(structure.A, 3)
-    if sys_ is None:
+    n = dsys.n_dims
+    shared = _critically_damped(structure.A, n)
+    if shared is None:
         return None, "the transformation system is not critically damped (beta_z != alpha_z/4)"
-    a, lam = sys_
-    p = chart.primitive
+    o = slice(node.n_position, node.n_position + 3)
     g0 = push_envelope(dsys.alpha_z, dsys.beta_z, dsys.tau).pairs[0][1]  # rate 0
-    goal = np.asarray(chart.map_position(p.goal), float)
     x0 = np.asarray(dsys.x0, float)
-    start = _norm_above(x0[:3] - goal) + _norm_above(x0[3:6])
-    forcing = (Fraction(abs(float(chart.scale))) * rotation_norm_bound(chart.rotation) *
-               forcing_sup_bound(p.kind, p.weights, p.alpha_s))
-    bound = _norm_above(goal) + g0 * start + forcing * a * a / (lam * lam)
+    leaves = list(_leaf_factors(chart, Fraction(1)))
+    if isinstance(chart, Modulated):  # about the goal: the input is then a P F alone
+        goal = np.asarray(chart.map_position(chart.primitive.goal), float)[o]
+        u_sup, _ = _leaf_input(chart, o, n)
+        start = _norm_above(x0[:n][o] - goal) + _norm_above(x0[n:2 * n][o])
+        bound = _norm_above(goal) + g0 * start + u_sup * _kernel(shared)
+    else:
+        u_sup = Fraction(0)
+        for (label, leaf, _sl, _s), (_leaf, w) in zip(dsys.leaves, leaves, strict=True):
+            if label in dsys.retimed:
+                own = _critically_damped(structure.own_A[label], n)
+                if own is None:
+                    return None, f"leaf {label}'s own transformation system is not critically " \
+                                 "damped"
+                part = _retimed_input(leaf, o, n, own, dsys.retimed[label], x0)
+            else:
+                part = _leaf_input(leaf, o, n)[1]
+            u_sup += w * part
+        start = _norm_above(x0[:n][o]) + _norm_above(x0[n:2 * n][o])
+        bound = g0 * start + u_sup * _kernel(shared)
     return Fraction(float_above(bound)), (
-        f"||v(t)|| <= ||g|| + G0 (||v0 - g|| + ||z0||) + a ||P|| sup||F|| / (tau^2 l^2) = "
-        f"{float_above(bound):.6g} rad for all t >= 0 (G0 = {float(g0):.6g}, the push "
-        f"envelope's rate-0 gain; sup||F|| proven on cells; the kernel is positive)")
+        f"||v(t)|| <= {float_above(bound):.6g} rad for all t >= 0: the push envelope's rate-0 "
+        f"gain {float(g0):.6g} on the start, plus sup ||u|| times the integral of the positive "
+        "kernel of the critically damped system (sup ||F|| proven on cells)")
+
+
+def _kernel(system) -> Fraction:
+    """``int_0^inf a^2 t e^{-l t} dt = a^2 / l^2``: the position's gain to a bounded input."""
+    a, lam = system
+    return a * a / (lam * lam)
+
+
+#: Padding of the goal term ``fl(alpha_z beta_z g)``: the graph holds it rounded (twice).
+_ROUNDING = Fraction(1) + Fraction(1, 2**50)
+
+
+def _leaf_input(leaf, o, n) -> tuple[Fraction, Fraction]:
+    """Bounds of ``||(a R F)_o||`` and of ``||(a R (F + K g))_o||`` over the whole phase."""
+    from dmp.slope_bound import forcing_sup_bound
+
+    p = leaf.primitive
+    a = Fraction(abs(float(leaf.scale))) * rotation_norm_bound(leaf.rotation)
+    forcing = a * forcing_sup_bound(p.kind, np.asarray(p.weights, float)[:, _rows(leaf, o, n)],
+                                    p.alpha_s)
+    K = Fraction(float(p.alpha_z * p.beta_z))
+    goal = a * K * _norm_above(np.asarray(p.goal, float)[_rows(leaf, o, n)]) * _ROUNDING
+    offset = K * _norm_above(np.asarray(leaf.offset, float)[o]) * _ROUNDING
+    return forcing, forcing + goal + offset
+
+
+def _rows(leaf, o, n):
+    """The primitive's dimensions that the rotation maps onto the slice o: a pose's rotation
+    is block diagonal (positions, orientations), so those of o itself."""
+    R = np.asarray(leaf.rotation, float)
+    mask = np.zeros(n, bool)
+    mask[o] = True
+    if np.any(R[mask][:, ~mask]) or np.any(R[~mask][:, mask]):
+        raise ValueError("the rotation mixes positions and orientations")
+    return o
+
+
+def _retimed_input(leaf, o, n, own, retimed, x0) -> Fraction:
+    """Bound of the shared system's input ``c_p p + c_y y_l + c_z z_l`` from a re-timed leaf
+    (`dmp.compose.retiming`): its own system's y_l and z_l bounded like the shared one's
+    position (transition plus kernel), z_l with the kernel ``a (1 - l t) e^{-l t}`` whose
+    integral of the modulus is ``2 a / (e l)`` and the transition ``|phi_21| <= b/(l e)``,
+    ``|phi_22| <= 1``."""
+    from flint import arb
+
+    from dmp.envelope import push_envelope
+
+    sl, tau_l, coef = retimed
+    c_p, c_y, c_z = (abs(Fraction(float(c))) for c in coef)
+    a, lam = own
+    p = leaf.primitive
+    _, u = _leaf_input(leaf, o, n)
+    y0 = x0[sl][:n][o]
+    z0 = x0[sl][n:2 * n][o]
+    goal_free = _norm_above(y0) + _norm_above(z0)
+    g0 = push_envelope(p.alpha_z, p.beta_z, tau_l).pairs[0][1]
+    y_bound = g0 * goal_free + u * a * a / (lam * lam)
+    b = Fraction(float(p.alpha_z * p.beta_z)) * a  # an upper bound of the graph's b = K / tau
+    inv_e = Fraction(float((1 / arb(1).exp()).mid() + (1 / arb(1).exp()).rad()) * 1.000001)
+    z_bound = b * inv_e / lam * _norm_above(y0) + _norm_above(z0) + u * 2 * a * inv_e / lam
+    return c_p * u + c_y * y_bound + c_z * z_bound
 
 
 def certify_orientation(node, radius: float | None = None, opts=None) -> Certificate:
@@ -72,11 +149,7 @@ def certify_orientation(node, radius: float | None = None, opts=None) -> Certifi
     """
     from dmp.certify import certify
 
-    if isinstance(node, OrientationPrimitive):
-        node = node.modulate()
-    if not isinstance(node, OrientationNode):
-        raise TypeError(f"certify_orientation: expected an OrientationPrimitive or "
-                        f"OrientationNode, got {type(node).__name__}")
+    node = as_orientation_node(node, "certify_orientation")
     region = {"so3": {"centre": [float(x) for x in node.centre]}}
     if radius is not None:
         region["so3"]["geodesic_radius"] = float(radius)
@@ -106,8 +179,7 @@ def certify_orientation(node, radius: float | None = None, opts=None) -> Certifi
                 how, "contraction of (v, z, phase): the chart node's certificate (a positional "
                 "DMP's); Exp is 1-Lipschitz on the ball, so orientations approach each other "
                 "at least as fast as their chart coordinates"],
-        children=[chart_cert], extra={"label": node.primitive.name or "orientation",
-                                      "invariance_bound": str(bound)})
+        children=[chart_cert], extra={"label": _label(node), "invariance_bound": str(bound)})
 
 
 def _refused(region, reason, children=()) -> Certificate:
@@ -117,3 +189,8 @@ def _refused(region, reason, children=()) -> Certificate:
 
 def _norm_above(x) -> Fraction:
     return sqrt_up(sum((Fraction(float(v)) ** 2 for v in np.ravel(x)), Fraction(0)))
+
+
+def _label(node) -> str:
+    prim = getattr(node, "primitive", None)
+    return (prim.name if prim is not None else "") or "orientation"
