@@ -3,6 +3,7 @@
     python scripts/bench_rollout.py                       # full run (docs/performance.md)
     python scripts/bench_rollout.py --steps 20 --repeats 1 --variants 4 --quick
     python scripts/bench_rollout.py --online-only         # dmp.Runner.step() vs DMP.step (#17)
+    python scripts/bench_rollout.py --orientation-only    # rollout_orientation vs CartesianDMP
 
 One primitive per configuration (n_dims, n_basis) is learned once with `dmp.learn`
 from a synthetic smooth demo of duration 1 s (so tau = 1), and the same weights
@@ -18,6 +19,7 @@ import argparse
 import ctypes
 import hashlib
 import json
+import math
 import os
 import platform
 import subprocess
@@ -442,6 +444,179 @@ def format_online(res) -> str:
         agree = "" if r["vs_rollout"] is None else f"{r['vs_rollout']:.1e}"
         flag = "" if r["ok"] else "  MISMATCH"
         lines.append(f"{name:52s} {r['median_us']:10.2f} {r['min_us']:8.2f}  {agree}{flag}")
+    return "\n".join(lines)
+
+
+# --- orientation (issue #16) -----------------------------------------------------------------
+def _compare_module():
+    """scripts/compare_cartesian_dmp.py: the tilt demo and the CartesianDMP mapping."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parent / "compare_cartesian_dmp.py"
+    spec = importlib.util.spec_from_file_location("compare_cartesian_dmp", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+class _Orientation:
+    """A runner of the orientation row: `run()` rolls out n_steps, `quaternions()`."""
+
+    def quaternions(self):
+        return self.Q
+
+
+class CdmpOrientationRollout(_Orientation):
+    """`dmp.orientation.rollout_orientation(prim, dt, t_end)` of a certified primitive,
+    warm (certificate and compiled rollout memoised): the chart's open loop, then Exp to
+    quaternions and the angular velocity."""
+
+    name = "cdmp rollout_orientation() end to end"
+
+    def __init__(self, prim, dt, n_steps):
+        from dmp.orientation import rollout_orientation
+
+        self.f, self.prim, self.dt, self.t_end = rollout_orientation, prim, dt, n_steps * dt
+        self.run()
+
+    def run(self):
+        self.Q = self.f(self.prim, self.dt, self.t_end).q
+
+
+def _exp_times(v, vd, c):
+    """``Exp(v) c`` (w, x, y, z) and ``omega = J(v) vd`` on Python floats (numpy's
+    vectorised `dmp.quaternion` helpers cost about 0.4 ms per call pair on 3-vectors)."""
+    x, y, z = v
+    th = math.sqrt(x * x + y * y + z * z)
+    if th < 1e-4:
+        k, a, b = 0.5 - th * th / 48, 0.5 - th * th / 24, 1 / 6 - th * th / 120
+    else:
+        k, a, b = math.sin(0.5 * th) / th, (1 - math.cos(th)) / th**2, (th - math.sin(th)) / th**3
+    ew, ex, ey, ez = math.cos(0.5 * th), k * x, k * y, k * z
+    cw, cx, cy, cz = c
+    q = (ew * cw - ex * cx - ey * cy - ez * cz, ew * cx + ex * cw + ey * cz - ez * cy,
+         ew * cy - ex * cz + ey * cw + ez * cx, ew * cz + ex * cy - ey * cx + ez * cw)
+    p, r, u = vd
+    c1 = (y * u - z * r, z * p - x * u, x * r - y * p)  # v x vd
+    c2 = (y * c1[2] - z * c1[1], z * c1[0] - x * c1[2], x * c1[1] - y * c1[0])
+    return q, (p + a * c1[0] + b * c2[0], r + a * c1[1] + b * c2[1], u + a * c1[2] + b * c2[2])
+
+
+class CdmpOrientationSteps(_Orientation):
+    """`dmp.Runner` on the chart node, one compiled RK4 step per call, each mapped to the
+    quaternion ``Exp(v) q_c`` and ``omega = J(v) dv/dt`` (`_exp_times`): what a control
+    loop sends on, as CartesianDMP.step returns y and yd."""
+
+    name = "cdmp Runner.step() + Exp and omega"
+
+    def __init__(self, prim, dt, n_steps):
+        node = prim.modulate()
+        self.r, self.c, self.n_steps = dmp.Runner(node.chart_node(), dt), \
+            tuple(float(x) for x in node.centre), n_steps
+        self.Q = np.zeros((n_steps + 1, 4))
+
+    def run(self):
+        r, c, Q = self.r, self.c, self.Q
+        r.reset()
+        Q[0] = _exp_times(r.y.tolist(), (0.0, 0.0, 0.0), c)[0]
+        step = r.step
+        for k in range(1, self.n_steps + 1):
+            v, vd = step()
+            Q[k], omega = _exp_times(v.tolist(), vd.tolist(), c)
+
+
+class MpQuaternionOpenLoop(_Orientation):
+    """movement_primitives' orientation open loop alone (`dmp_open_loop_quaternion`, its
+    Cython `dmp_step_quaternion`: semi-implicit Euler), weights from its own `imitate` with
+    cdmp's gains and basis (`compare_cartesian_dmp.peer_learned`)."""
+
+    name = "movement_primitives quaternion open loop"
+
+    def __init__(self, m, dt, n_steps, cmp):
+        self.m, self.dt, self.n_steps, self.cmp = m, dt, n_steps, cmp
+
+    def run(self):
+        self.Q = self.cmp.peer_rollout(self.m, self.n_steps, self.dt)
+
+
+class MpCartesianOpenLoop(_Orientation):
+    """`CartesianDMP.open_loop()`: position (zero weights, rk4-cython) and orientation."""
+
+    name = "movement_primitives CartesianDMP.open_loop"
+
+    def __init__(self, m, dt, n_steps):
+        self.m, self.run_t = m, n_steps * dt - 0.5 * dt
+
+    def run(self):
+        self.Q = self.m.open_loop(run_t=self.run_t)[1][:, 3:]
+
+
+class MpCartesianSteps(_Orientation):
+    """`CartesianDMP.step(last_y, last_yd)` n_steps times (its control-loop API)."""
+
+    name = "movement_primitives CartesianDMP.step"
+
+    def __init__(self, m, dt, n_steps):
+        self.m, self.n_steps = m, n_steps
+        self.Q = np.zeros((n_steps + 1, 4))
+
+    def run(self):
+        m, Q = self.m, self.Q
+        m.reset()
+        y, yd = m.start_y.copy(), m.start_yd.copy()
+        Q[0] = y[3:]
+        step = m.step
+        for k in range(1, self.n_steps + 1):
+            y, yd = step(y, yd)
+            Q[k] = y[3:]
+
+
+def bench_orientation(n_steps=3000, repeats=7, dt=DT, peers=True, log=print):
+    """The orientation row: the tilt demo of tests/orientation (3 s), learned by cdmp and by
+    movement_primitives' CartesianDMP with the same gains and basis; each runner's rollout
+    checked against the demo (max angle, rad) and against cdmp's, then timed interleaved."""
+    from dmp import quaternion as qt
+    from dmp.orientation import learn_orientation
+    from dmp.orientation_certify import certify_orientation
+
+    cmp = _compare_module()
+    t, q = cmp.tilt_demo()
+    prim = learn_orientation(t, q, "discrete", name="tilt")
+    cert = certify_orientation(prim)
+    runners = [CdmpOrientationRollout(prim, dt, n_steps), CdmpOrientationSteps(prim, dt, n_steps)]
+    if peers and peers_available().get("movement_primitives"):
+        m = cmp.peer_learned(t, q, prim, dt)
+        runners += [MpQuaternionOpenLoop(m, dt, n_steps, cmp), MpCartesianOpenLoop(m, dt, n_steps),
+                    MpCartesianSteps(m, dt, n_steps)]
+    for r in runners:
+        r.run()
+    ref = runners[0].quaternions()
+    k = np.rint(t / dt).astype(int)
+    k = k[k <= n_steps]
+    res = {"demo": "tilt (tests/orientation _tilt_demo), 3 s, 601 samples", "n_steps": n_steps,
+           "repeats": repeats, "certified": bool(cert.certified), "runners": {}}
+    times = time_interleaved(runners, repeats)
+    for r in runners:
+        Q, ts = r.quaternions(), times[r.name]
+        res["runners"][r.name] = {
+            "median_s": float(np.median(ts)), "min_s": float(np.min(ts)),
+            "per_step_us": 1e6 * float(np.median(ts)) / n_steps,
+            "vs_demo_rad": float(qt.angle(qt.multiply(Q[k], qt.conjugate(q[: len(k)]))).max()),
+            "vs_cdmp_rad": float(qt.angle(qt.multiply(Q, qt.conjugate(ref))).max())}
+    log(format_orientation(res))
+    return res
+
+
+def format_orientation(res) -> str:
+    lines = [f"\nOrientation: {res['demo']}; {res['n_steps']} steps at dt = {DT:g}, median of "
+             f"{res['repeats']} interleaved runs (cdmp primitive certified: {res['certified']})",
+             f"{'runner':44s} {'median ms':>10s} {'min ms':>9s} {'us/step':>8s} {'/cdmp':>7s}"
+             f"  vs demo / vs cdmp (rad)"]
+    cdmp = res["runners"][CdmpOrientationRollout.name]["median_s"]
+    for name, r in res["runners"].items():
+        lines.append(f"{name:44s} {1e3 * r['median_s']:10.3f} {1e3 * r['min_s']:9.3f} "
+                     f"{r['per_step_us']:8.2f} {r['median_s'] / cdmp:7.1f}  "
+                     f"{r['vs_demo_rad']:.1e} / {r['vs_cdmp_rad']:.1e}")
     return "\n".join(lines)
 
 
@@ -878,6 +1053,9 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, help="write all results here")
     ap.add_argument("--online-only", action="store_true",
                     help="only the online row: dmp.Runner.step() against DMP.step")
+    ap.add_argument("--orientation-only", action="store_true",
+                    help="only the orientation row: rollout_orientation against CartesianDMP")
+    ap.add_argument("--orientation-repeats", type=int, default=7)
     a = ap.parse_args(argv)
     configs = ((2, 5),) if a.quick else CONFIGS
     info = machine()
@@ -893,6 +1071,13 @@ def main(argv=None) -> int:
             a.json.write_text(json.dumps({"machine": info, "online": online, "targets": lines,
                                           "argv": sys.argv}, indent=1))
         return 0
+    orient_steps = 3 * a.steps  # the tilt demo lasts 3 s: 3000 steps at the defaults
+    if a.orientation_only:
+        orient = bench_orientation(orient_steps, a.orientation_repeats, peers=not a.no_peers)
+        if a.json:
+            a.json.write_text(json.dumps({"machine": info, "orientation": orient,
+                                          "argv": sys.argv}, indent=1))
+        return 0
     cfg = bench_configs(configs, a.steps, a.repeats, peers=not a.no_peers)
     bres = bench_batch(n_variants=a.variants, n_steps=a.steps, repeats=a.batch_repeats,
                        n_basis=5 if a.quick else 30, threads=(1,) if a.quick else (1, 2))
@@ -900,6 +1085,8 @@ def main(argv=None) -> int:
                       n_steps=a.steps)
     online = bench_online(*((2, 5) if a.quick else (6, 30)), n_steps=a.steps,
                           repeats=a.repeats, peers=not a.no_peers)
+    orient = bench_orientation(orient_steps, 1 if a.quick else a.orientation_repeats,
+                               peers=not a.no_peers)
     print("\nTargets:")
     lines = targets(cfg, bres, first, online)
     for line in lines:
@@ -907,7 +1094,8 @@ def main(argv=None) -> int:
     if a.json:
         a.json.write_text(json.dumps({"machine": info, "configs": cfg, "batch": bres,
                                       "first_use": {str(k): v for k, v in first.items()},
-                                      "online": online, "targets": lines, "argv": sys.argv},
+                                      "online": online, "orientation": orient,
+                                      "targets": lines, "argv": sys.argv},
                                      indent=1))
     return 0
 
