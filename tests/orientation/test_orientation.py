@@ -22,7 +22,8 @@ from dmp.orientation_certify import certify_orientation, invariance_bound
 
 
 def _tilt_demo(T=3.0, deg=40.0):
-    """A smooth discrete tilt by `deg` degrees about a turning axis, ending at rest."""
+    """A smooth discrete tilt by `deg` degrees about a turning axis (the angle comes to rest;
+    the axis keeps turning, so the end is not at rest)."""
     t = np.linspace(0.0, T, 601)
     x = t / T
     ang = np.deg2rad(deg) * (10 * x**3 - 15 * x**4 + 6 * x**5)
