@@ -1,0 +1,652 @@
+"""How far a plan's position ever gets from a point: a proven ``sup_{t >= 0} ||y(t) - c||``.
+
+An orientation primitive (issue #16) is a positional DMP on the rotation vector
+``v = Log(R R_goal^T)``; its certificate on SO(3) needs ``||v(t)||`` below a radius < pi
+for all t >= 0, the forward invariance of a geodesic ball. `position_bound` proves such a
+radius for the ODE solution of ``dmp.compose.build(node)`` started at its own ``x0``.
+
+Scope: a discrete leaf (a `Primitive` or `Modulated`, any n, scale, rotation, time scale),
+or a parallel tree of discrete leaves that share one tau (no re-timed leaf), none delayed,
+with the critically damped transformation system (``c^2 = 4 a b`` exactly on the graph's
+Jacobian, as `dmp.phase_envelope` checks). Anything else gets the reason.
+
+The argument
+------------
+`dmp.structure.structure_checks` proves on the graph that the (y, z) block of the
+Jacobian is the constant ``I_n (x) A1``, ``A1 = [[0, a], [-b, -2l]]`` (exact rationals,
+``l^2 = a b``), and that every discrete phase has the constant Jacobian ``-r_j``. So,
+with x the 2 x n matrix of rows y and z,
+
+    x' = A1 x + e2 phi(t)^T,   phi(t) = f_z(0, 0, s(t)),   s_j(t) = e^{-r_j t}
+
+(f affine in (y, z) with that constant block; the phases start at 1 and ``f_s(0) = 0``,
+both checked on the graph). The input is ``phi = phi0 + sum_l w_l (a_l/tau) R_l F_l(s_l)``
+with ``phi0`` the graph's own value at s = 0 (enclosed with arb over the graph,
+`contraction.interval_graph`), the leaf's scale a, rotation R, parallel weight product w,
+and ``F(s) = s sum_i w_i q_i(s)`` the forcing (normalised Gaussians, `dmp.basis`). That
+form is how `dmp.combine.Modulated.input` builds the graph (real arithmetic distributes
+over its float constants); it is compared with the graph's enclosure at a few phases
+(a consistency check, not the proof). The rest state is ``y* = phi0 / b``.
+
+On ``[0, T]``, ``T = K h`` (h dyadic), split x into three parts:
+
+1. the *nominal* xh: the exact response to the piecewise constant input ``w_k`` on step
+   k, with ``w_k`` the float midpoint of an enclosure of ``phi(s_hat_k)``, ``s_hat_k``
+   inside the step's phase interval ``[s(t_{k+1}), s(t_k)]`` (arb). Its step map is exact:
+   ``xh_{k+1} = E xh_k + g w_k^T`` with ``E = e^{A1 h} = e^{-l h} (I + h N)`` (N
+   nilpotent) and ``g = int_0^h e^{A1 u} e2 du``, enclosed in arb. Float centres C_k
+   (computed any way) carry a rigorous error D_k = xh_k - C_k: ``D_{k+1} = E D_k + R_k``
+   with the residual ``R_k = E C_k + g w_k^T - C_{k+1}`` enclosed by outward-rounded float
+   intervals. In the coordinates ``p = l y, q = a z + l y`` the system is
+   ``[[-l, l], [0, -l]]``, whose logarithmic norm is ``-l/2``, so ``|E|_T <= e^{-l h/2}``
+   there and ``|D_k|_T <= max_j |R_j|_T / (1 - e^{-l h/2})``: no wrapping effect (the
+   interval enclosure of E is used only for the one-step residuals).
+2. the *Lipschitz* part: the response to ``phi(s(t)) - w_k``, of norm at most
+   ``rho_k = sum_l w_l |a_l/tau| ||R_l|| L_l |s_l(t) - s_hat_l,k| + |enclosure radius|``
+   on step k, with ``L_l = sup ||F_l'||`` (`dmp.slope_bound.forcing_slope_bound`,
+   rigorous). Its position is ``int_0^t k_y(t - u) delta(u) du`` with the kernel
+   ``k_y(u) = a u e^{-l u} >= 0`` (critical damping), so its norm at any time of step k is
+   at most ``sum_m max(rho_{k-m-1}, rho_{k-m}) int_{m h}^{(m+1) h} k_y`` (closed forms in
+   arb, the sum a convolution of nonnegative floats rounded up; kernel mass beyond ~40/l
+   is bounded with ``max rho``). The same with ``|k_z(u)| = |1 - l u| e^{-l u}`` bounds
+   its z at T.
+3. between samples: the nominal position is C^2 on each step, so
+   ``||yh(t) - c|| <= max(||yh_k - c||, ||yh_{k+1} - c||) + h^2/8 sup_step ||yh''||``
+   (linear interpolation error; its Green's function is >= 0). The input is constant on
+   the step, so x' solves ``x'' = A1 x'`` there and ``||yh''|| = a ||zh'|| <= a (a b h
+   ||zh_k|| + ||zh'_k||)`` (h <= 1/l), with ``zh'_k = -b yh_k - 2 l zh_k + w_k`` enclosed.
+
+For ``t >= T``: the state at T is enclosed (all three parts); its free motion towards
+``y*`` is bounded by the push envelope's rate-0 gains (`dmp.envelope.push_envelope`:
+``||dy(t)|| <= g_y ||dy|| + g ||z||``), and the remaining input ``||phi - phi0|| <=
+sum_l K_l s_l(T) e^{-r_l (t - T)}`` (``F(0) = 0``, ``K_l = w_l |a_l/tau| ||R_l|| L_l``
+with ``L_l`` bounded on ``[0, s_l(T)]``) moves the position by at most ``sum_l a K_l
+s_l(T) / (l - r_l)^2`` (`dmp.phase_envelope`'s kernel integral). So
+
+    sup_t ||y(t) - c|| <= max( max_k [step k's bound], ||y* - c|| + tail ).
+
+Every number is an exact rational, an arb ball or an outward-rounded float; the result is
+rounded up. h and T are chosen automatically: a coarse pass measures the movement, then h
+is set so that the Lipschitz part is about `tolerance` of the largest distance and T so
+that the tail is (the bound is sound for any h <= 1/(4 l) and any T; these only make it
+tight).
+
+Why this way: a plain interval (or arb) propagation of the 2 x 2 step wraps, and with the
+Jordan block of critical damping the entrywise |E| has spectral radius ``e^{-l h} (1 +
+sqrt(2) l h) > 1``: enclosures grow exponentially. Separating a float centre with a
+norm-contracting error (rounding only, ~1e-12) from the input's Lipschitz part, bounded
+through the positive kernel without any norm (no factor lost to a metric's condition
+number), leaves one loss that matters, about ``|scale| a^2 L r h s(t) / (2 l^2)`` at time
+t (a = 1/tau), linear in h.
+
+Weak points: the Lipschitz part uses one slope bound L for the whole phase (local slope
+bounds on fine cells would allow larger steps, but cost ~0.25 ms a cell); the input's
+form is the construction's (`dmp.combine.Modulated.input`), compared with the graph at a
+few phases only; the bound is for the ODE, not for the RK4 rollout (which follows it to
+O(dt^4)); float evaluation of the forcing is not the graph's own (the graph's constants
+are the same floats: centres, widths, weights, scale, rotation, parallel weights).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import casadi as ca
+import numpy as np
+from flint import arb
+from scipy.signal import lfilter
+
+from contraction import float_intervals as fi
+from contraction.errors import BeyondRange, InputError, PreconditionError
+from contraction.exact import float_above
+from contraction.float_intervals import down, point, up
+from contraction.interval_graph import IntervalFunction, box_args, to_float_bounds
+from dmp import basis
+from dmp.combine import Modulated, Parallel, Sequence, as_node
+from dmp.compose import build
+from dmp.coupling import rotation_norm_bound
+from dmp.envelope import push_envelope
+from dmp.phase_envelope import _critically_damped, _leaf_factors, forcing_slope
+from dmp.slope_bound import _cell_bounds
+from dmp.structure import structure_checks
+
+#: Default relative size of the Lipschitz part and of the tail excess (of the bound).
+TOLERANCE = 1e-2
+#: Kernel mass beyond KERNEL_SPAN / l is below 41 e^-40 of the total: bounded crudely.
+KERNEL_SPAN = 40.0
+#: At most this many steps (the step is not refined beyond it; the bound stays sound).
+MAX_STEPS = 60000
+#: The tail's slope bound on [0, s(T)] is taken over this many cells (min with the global).
+TAIL_CELLS = 64
+#: The model's input is compared with the graph's at these phases (consistency only).
+CHECK_PHASES = (1.0, 0.6, 0.25, 0.03)
+_U = 2.0**-53
+#: Exponents below -CUT are bounded by e^-CUT (an upper bound, from arb).
+CUT = 60.0
+_EXP_CUT = math.nextafter(float(arb(-CUT).exp().upper()), math.inf)
+
+
+@dataclass
+class InvarianceBound:
+    """``sup_{t >= 0} ||y(t) - centre||_2 <= bound`` for the plan's ODE solution from its
+    own initial state, or the reason there is no bound (`bound` None).
+
+    Attributes
+    ----------
+    bound : Fraction or None
+        Rounded up.
+    horizon : float
+        T: stepped on [0, T], the tail bounded in closed form beyond.
+    step : float
+        h, the step on [0, T] (a dyadic rational).
+    centre : ndarray, shape (n,)
+    checks : list of str
+        What was proven (and the one consistency check, so labelled).
+    parts : dict
+        float upper bounds of the pieces: ``stepped`` (max over the steps), ``tail``,
+        ``lipschitz`` (the largest Lipschitz part), ``rounding`` (the nominal's float
+        error, position), ``between`` (the largest between-samples term), ``rest``
+        (``||y* - centre||``), and ``nominal`` (the largest sampled nominal distance, a
+        float, no bound).
+    reason : str or None
+    """
+
+    bound: Fraction | None = None
+    horizon: float | None = None
+    step: float | None = None
+    centre: np.ndarray | None = None
+    checks: list = field(default_factory=list)
+    parts: dict = field(default_factory=dict)
+    reason: str | None = None
+
+    def __bool__(self) -> bool:
+        return self.bound is not None
+
+    def to_json(self) -> dict:
+        if self.bound is None:
+            return {"bound": None, "reason": self.reason}
+        return {"bound": float_above(self.bound), "horizon": self.horizon, "step": self.step,
+                "centre": [float(v) for v in self.centre], "checks": list(self.checks),
+                "parts": dict(self.parts)}
+
+
+def _none(reason: str) -> InvarianceBound:
+    return InvarianceBound(reason=reason)
+
+
+@dataclass
+class _Leaf:
+    """One discrete leaf's input ``gain R F(s)`` (gain = w a / tau, enclosed), phase rate r."""
+
+    label: str
+    weights: np.ndarray  # (N, n)
+    centres: np.ndarray  # (N,)
+    widths: np.ndarray  # (N,)
+    gain: tuple  # float interval of w a / tau
+    rotation: np.ndarray  # (n, n)
+    norm: float  # upper bound of |w a / tau| ||R||
+    rate: Fraction
+    slope: Fraction  # sup ||F'|| on [0, 1]
+    alpha_s: float
+
+
+@dataclass
+class _Model:
+    n: int
+    a: Fraction  # A1 = [[0, a], [-b, -2 l]]
+    b: Fraction
+    lam: Fraction
+    x0: np.ndarray  # (2, n): y and z rows
+    phi0: tuple  # float interval vectors (n,): the graph's input at s = 0, over tau
+    rest: tuple  # float interval vectors (n,): y* = phi0 / b
+    leaves: list
+    push: tuple  # (g_y, g): the push envelope's rate-0 gains
+    checks: list
+
+
+def position_bound(node, centre=None, horizon: float | None = None, *,
+                   step: float | None = None,
+                   tolerance: float = TOLERANCE) -> InvarianceBound:
+    """A proven upper bound of ``sup_{t >= 0} ||y(t) - centre||_2`` (module docstring).
+
+    Parameters
+    ----------
+    node : Primitive, Modulated or Parallel (of discrete leaves sharing one tau)
+    centre : array_like, shape (n,), optional
+        Default: the plan's goal (`dmp.runner.plan_goal`), where it comes to rest.
+    horizon : float, optional
+        T, the end of the stepped part (default: chosen so that the tail is negligible).
+    step : float, optional
+        h (rounded down to a dyadic rational, at most 1/(4 l)); default: chosen so that
+        the Lipschitz part is about `tolerance` of the bound.
+    tolerance : float
+        Relative target of the two losses when h and T are chosen automatically.
+
+    Returns
+    -------
+    InvarianceBound
+        ``bound`` a Fraction, or None with ``reason``.
+    """
+    from dmp.runner import plan_goal
+
+    try:
+        node = as_node(node, "dmp.invariance")
+    except TypeError as err:
+        return _none(str(err))
+    model = _model(node)
+    if isinstance(model, str):
+        return _none(model)
+    c = np.asarray(plan_goal(node) if centre is None else centre, float).ravel()
+    if c.shape != (model.n,) or not np.all(np.isfinite(c)):
+        return _none(f"centre: expected {model.n} finite numbers")
+    for name, v in (("horizon", horizon), ("step", step)):
+        if v is not None and not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            return _none(f"{name}: expected a time > 0, got {v!r}")
+    h_max = _dyadic_below(1.0 / (4.0 * float(model.lam)))
+    r_min = min(lf.rate for lf in model.leaves)
+    # first pass: coarse, to measure the movement (its bound is sound too)
+    h = h_max if step is None else min(h_max, _dyadic_below(step))
+    T = horizon if horizon is not None else math.log(1e2) / float(r_min)
+    try:
+        best = _pass(model, c, h, T)
+    except BeyondRange as err:
+        return _none(str(err))
+    for _ in range(3 if step is None or horizon is None else 0):
+        # refine: the Lipschitz part grows like h, the tail excess like s(T) = e^{-r T}
+        scale = max(best.parts["nominal"], 1e-300)
+        h2, T2 = h, T
+        if step is None and best.parts["lipschitz"] > tolerance * scale:
+            h2 = _dyadic_below(h * tolerance * scale / best.parts["lipschitz"])
+        excess = best.parts["tail"] - best.parts["rest"]
+        if horizon is None and best.parts["tail"] > best.parts["stepped"] * (1 - tolerance) \
+                and excess > tolerance * scale:
+            T2 = T + math.log(excess / (tolerance * scale)) / float(r_min)
+        h2 = min(h_max, max(h2, _dyadic_above(T2 / MAX_STEPS)))
+        if h2 >= h and T2 <= T:
+            break
+        h, T = h2, T2
+        try:
+            got = _pass(model, c, h, T)
+        except BeyondRange:
+            break  # the bound in hand stands
+        if got.bound < best.bound:  # each pass's bound is proven: keep the smallest
+            best = got
+    best.checks = model.checks + best.checks
+    return best
+
+
+def _model(node) -> _Model | str:
+    """The linear model of the plan, checked on its graph, or the reason it has none."""
+    leaves = list(node.leaves())
+    if not _parallel_only(node):
+        return ("only a discrete leaf or a parallel tree of them is covered (a sequence's "
+                "windows make the input time-varying)")
+    for lf in leaves:
+        if lf.primitive.kind != "discrete":
+            return f"leaf {lf.primitive.name or '?'!r} is rhythmic: only discrete leaves are " \
+                   "covered (an oscillator never comes to rest)"
+    try:
+        dsys = build(node)
+    except (PreconditionError, InputError) as err:  # e.g. leaves of different alpha_z
+        return f"composition: {err}"
+    if dsys.retimed:
+        return "a leaf is re-timed (its own transformation system): not covered"
+    structure = structure_checks(dsys)
+    if isinstance(structure, str):
+        return f"structure: {structure}"
+    n = dsys.n_dims
+    shared = _critically_damped(structure.A, n)
+    if shared is None:
+        return ("the transformation system is not critically damped (beta_z != alpha_z / 4): "
+                "no positive position kernel")
+    a, lam = shared
+    b = lam * lam / a
+    sysm = dsys.system
+    if ca.depends_on(sysm.f, sysm.t):
+        return "the vector field depends on t (a delayed start): not covered"
+    if ca.depends_on(sysm.f[0:n], sysm.x[2 * n:]):
+        return "the position rows read a phase"
+    factors = list(_leaf_factors(node, Fraction(1)))
+    tau = 1 / a
+    out = []
+    for (label, leaf, sl, start), (_, w) in zip(dsys.leaves, factors, strict=True):
+        if start != 0.0 or float(dsys.x0[sl][0]) != 1.0:
+            return f"leaf {label} does not start at t = 0 with s = 1"
+        p = leaf.primitive
+        rate = structure.discrete_rates[label]
+        if not rate < lam:
+            return f"leaf {label}'s phase is not slower than the transformation system"
+        gain = Fraction(w) * Fraction(float(leaf.scale)) / tau
+        norm = abs(gain) * rotation_norm_bound(leaf.rotation)
+        cen, wid = basis.gaussian_centres(p.n_basis, p.alpha_s)
+        out.append(_Leaf(label, np.asarray(p.weights, float), cen, wid, _frac_iv(gain),
+                         np.asarray(leaf.rotation, float), float_above(norm), rate,
+                         forcing_slope(p), float(p.alpha_s)))
+    # the graph at the rest of every phase (s = 0): f_y = 0, f_s = 0, f_z = phi0
+    graph = IntervalFunction(sysm.f, [sysm.x])
+    zeros = np.zeros(sysm.x.numel())
+    lo, hi = (v.ravel() for v in to_float_bounds(graph(box_args(zeros, zeros))))
+    if not np.all(np.isfinite(lo)) or not np.all(np.isfinite(hi)):
+        return "the graph has no finite enclosure at s = 0"
+    # the y rows and the phases vanish there exactly: the substituted graph is the
+    # structural zero (an enclosure only says "within a float of 0")
+    at_rest = ca.substitute(sysm.f, sysm.x, ca.DM.zeros(sysm.x.numel()))
+    if not all(at_rest[i].is_zero() for i in [*range(n), *range(2 * n, len(lo))]):
+        return "the graph's y rows or phases are not exactly 0 at y = z = s = 0"
+    phi0 = (lo[n:2 * n], hi[n:2 * n])
+    rest = _divide(phi0, b)
+    why = _consistent(graph, sysm.x.numel(), n, out, phi0,
+                      [lf[2] for lf in dsys.leaves])
+    if why:
+        return why
+    env = push_envelope(dsys.alpha_z, dsys.beta_z, dsys.tau)
+    r0 = [(g, gy) for r, g, gy in env.pairs if r == 0]
+    if not r0:
+        return "no rate-0 push envelope"
+    x0 = np.vstack([dsys.x0[:n], dsys.x0[n:2 * n]])
+    checks = structure.checks + [
+        f"critically damped: c^2 = 4 a b exactly, l = {float(lam):.6g}/s; phases "
+        f"s_j = e^(-r_j t) exactly (r_j < l), starting at 1, f_s(0) = 0 on the graph",
+        "input phi = phi0 + sum_l w_l (a_l/tau) R_l F_l(s_l): phi0 enclosed over the graph "
+        "(arb); the form agrees with the graph's enclosure at phases "
+        f"{', '.join(f'{v:g}' for v in CHECK_PHASES)} (consistency check, sampled)",
+        "slopes sup ||F_l'|| proven (dmp.slope_bound, Taylor form on cells)",
+        "tail: push envelope at rate 0 (exact) and the kernel integral a K s(T)/(l - r)^2"]
+    return _Model(n, a, b, lam, x0, phi0, rest, out, (r0[0][1], r0[0][0]), checks)
+
+
+def _parallel_only(node) -> bool:
+    if isinstance(node, Modulated):
+        return True
+    if isinstance(node, Sequence):
+        return False
+    return isinstance(node, Parallel) and all(_parallel_only(c) for c in node.nodes)
+
+
+def _consistent(graph, n_states, n, leaves, phi0, slices) -> str | None:
+    """None if the model's input encloses values that meet the graph's at CHECK_PHASES."""
+    x = np.zeros(n_states)
+    for s in CHECK_PHASES:
+        for sl in slices:
+            x[sl] = s
+        lo, hi = (v.ravel()[n:2 * n] for v in to_float_bounds(graph(box_args(x, x))))
+        model = _input_at(leaves, phi0, [np.array([s])] * len(leaves))
+        if np.any(model[0][0] > hi) or np.any(model[1][0] < lo):
+            return (f"the graph's input at s = {s:g} is not the one modelled "
+                    "(phi0 + sum w a R F(s) / tau)")
+    return None
+
+
+def _pass(model: _Model, c: np.ndarray, h: float, T: float) -> InvarianceBound:
+    """The bound for one step h and horizon T (module docstring, parts 1-3 and the tail)."""
+    n, lam, a, b = model.n, model.lam, model.a, model.b
+    K = max(1, math.ceil(T / h))
+    T = K * h
+    hq = Fraction(h)
+    lamf, af, bf = (_frac_iv(v) for v in (lam, a, b))
+    # the phases: s_k = e^{-r k h}, enclosed; s_hat_k the midpoint of step k's interval
+    s_hi, s_hat, half = [], [], []
+    for lf in model.leaves:
+        lo_k, hi_k = _powers(lf.rate * hq, K)
+        s_hi.append(hi_k)
+        mid = np.minimum(np.maximum(0.5 * (lo_k[1:] + hi_k[:-1]), lo_k[1:]), hi_k[:-1])
+        s_hat.append(mid)
+        half.append(np.maximum(fi.sub(point(hi_k[:-1]), point(mid))[1],
+                               fi.sub(point(mid), point(lo_k[1:]))[1]))
+    w_lo, w_hi = _input_at(model.leaves, model.phi0, s_hat)  # (K, n) each
+    w = np.minimum(np.maximum(0.5 * (w_lo + w_hi), w_lo), w_hi)
+    box = _norm_rows(np.maximum(fi.sub(point(w_hi), point(w))[1],
+                                fi.sub(point(w), point(w_lo))[1]))
+    rho = box
+    for lf, hw in zip(model.leaves, half, strict=True):
+        rho = up(rho + up(up(lf.norm * float_above(lf.slope)) * hw))
+    # nominal centres (floats), then the rigorous residuals of the exact step map
+    E, g = _step_map(a, lam, hq)
+    C = _nominal(model.x0, w, lam, a, hq)
+    Ey, Ez = C[0], C[1]  # (K + 1, n)
+    ry, rz = (fi.sub(fi.add(fi.add(fi.mul(E[2 * r], point(Ey[:-1])),
+                                   fi.mul(E[2 * r + 1], point(Ez[:-1]))),
+                            fi.mul(g[r], point(w))), point(C[r][1:])) for r in range(2))
+    p = fi.mul(lamf, ry)
+    q = fi.add(fi.mul(af, rz), p)
+    res = up(np.sqrt(up(fi.sum_upper(fi.sq(p)[1], axis=1) + fi.sum_upper(fi.sq(q)[1], axis=1))))
+    contraction = _upper((-_arb(lam * hq) / 2).exp())
+    d_max = up(float(res.max()) / down(1.0 - contraction))
+    d_y = up(d_max / down(float(lamf[0])))  # |y| = |p| / l
+    d_z = up(up(up(math.sqrt(2.0)) * d_max) / down(float(af[0])))  # |z| <= (|p| + |q|) / a
+    # the Lipschitz part: convolution of max(rho_{j-1}, rho_j) with the position kernel
+    M = math.ceil(KERNEL_SPAN / (float(lam) * h))
+    ky, kz, ky_tail, kz_tail = _kernels(a, lam, hq, M)
+    rho_bar = np.maximum(rho, np.r_[0.0, rho[:-1]])
+    rho_max = float(rho.max())
+    conv = np.convolve(rho_bar, ky)[:K]  # nonnegative terms: relative error < (M + 2) u
+    eps = up(conv * (1.0 + 2.0 * (M + 3) * _U))
+    eps = np.where(np.arange(K) >= M, up(eps + up(rho_max * ky_tail)), eps)
+    tail_rho = rho[::-1][:M]
+    zeta_T = up(up(fi.sum_upper(up(tail_rho * kz[:len(tail_rho)]))) * (1 + 4 * _U)
+                + up(rho_max * kz_tail))
+    # between samples: h^2/8 sup ||yh''|| on each step. With the input constant on the
+    # step, x' solves x'' = A1 x', so zh'(t_k + u) = E21(u) yh'_k + E22(u) zh'_k and
+    # ||yh''|| = a ||zh'|| <= a (b h a ||zh_k|| + ||zh'_k||), zh'_k = -b yh_k - 2 l zh_k + w_k
+    ey = up(_dist_rows(Ey, model.rest) + d_y)  # ||yh_k - y*||
+    ez = up(_norm_rows(np.abs(Ez)) + d_z)  # ||zh_k||
+    bf2 = _frac_iv(2 * lam)
+    dz = fi.add(fi.sub(point(w), fi.mul(bf, point(Ey[:-1]))), fi.mul(bf2, point(-Ez[:-1])))
+    dz_norm = up(_norm_rows(np.maximum(np.abs(dz[0]), np.abs(dz[1]))) +
+                 up(up(float(bf[1]) * d_y) + up(float(bf2[1]) * d_z)))
+    acc = up(float(af[1]) * up(up(float_above(b * hq * a) * ez[:-1]) + dz_norm))
+    between = up(float_above(hq * hq / 8) * acc)
+    dist = _dist_rows(Ey, (c, c))
+    stepped = up(up(up(np.maximum(dist[:-1], dist[1:]) + d_y) + between) + eps)
+    # the tail t >= T
+    e_T = up(ey[-1] + eps[-1])
+    z_T = up(ez[-1] + zeta_T)
+    g_y, g_all = (float_above(v) for v in model.push)
+    forced = 0.0
+    for lf, hi_k in zip(model.leaves, s_hi, strict=True):
+        s_T = float(hi_k[-1])
+        slope = min(float_above(lf.slope), _slope_near_zero(lf, s_T))
+        k_tail = up(up(lf.norm * slope) * s_T)
+        forced = up(forced + up(k_tail * float_above(a / (lam - lf.rate) ** 2)))
+    rest = float(_dist_rows(np.zeros((1, n)), _shift(model.rest, c))[0])
+    tail = up(up(rest + up(up(g_y * e_T) + up(g_all * z_T))) + forced)
+    bound = max(float(stepped.max()), float(tail))
+    if not math.isfinite(bound):
+        raise BeyondRange("the position bound is beyond the float range")
+    parts = {"stepped": float(stepped.max()), "tail": float(tail),
+             "lipschitz": float(eps.max()), "rounding": float(d_y),
+             "between": float(between.max()), "rest": float(rest),
+             "nominal": float(np.max(np.linalg.norm(Ey - c, axis=1)))}
+    checks = [f"stepped on [0, {T:.6g}] s with h = {h:.6g} s ({K} steps): exact step map "
+              "(arb), float residuals enclosed, Lipschitz part by the positive kernel, "
+              "between samples by the interpolation error"]
+    return InvarianceBound(Fraction(up(bound)), T, h, c, checks, parts)
+
+
+def _input_at(leaves, phi0, s_points):
+    """Enclosure (lo, hi), (P, n) each, of ``phi0 + sum_l gain_l R_l F_l(s_l)`` at the
+    points s_points[l] (P,)."""
+    P, n = len(s_points[0]), len(phi0[0])
+    acc = (np.broadcast_to(phi0[0], (P, n)), np.broadcast_to(phi0[1], (P, n)))
+    for lf, s in zip(leaves, s_points, strict=True):
+        F = _forcing_at(lf, s)  # (P, n)
+        # (R F)_i = sum_j R_ij F_j, as an interval (P, n, n) summed over j
+        RF = fi.sum_interval(fi.mul(point(lf.rotation[None, :, :]),
+                                    (F[0][:, None, :], F[1][:, None, :])), axis=2)
+        acc = fi.add(acc, fi.mul(lf.gain, RF))
+    return acc
+
+
+def _forcing_at(lf: _Leaf, s: np.ndarray):
+    """Enclosure of ``F(s) = s sum_i w_i q_i(s)`` at float points s (P,): (P, n) each.
+
+    ``q_i = e^{x_i} / sum_j e^{x_j}`` with ``x_i = a_i - max_j hi(a_j)`` (every exact
+    ``x_i <= 0``, and q is unchanged). A basis with ``hi(x_i) < -CUT`` gets
+    ``e^{x_i} in [0, e^-CUT]`` without an exponential: most of them, at every point.
+    """
+    d = fi.sub(point(s[:, None]), point(lf.centres[None, :]))
+    ex = fi.mul(point(-lf.widths[None, :]), fi.sq(d))
+    x = fi.sub(ex, point(ex[1].max(axis=1, keepdims=True)))
+    live = x[1] >= -CUT
+    e_lo, e_hi = np.zeros(live.shape), np.full(live.shape, _EXP_CUT)
+    e_lo[live] = fi.exp_lower(x[0][live])
+    e_hi[live] = np.minimum(fi.exp_upper(np.minimum(x[1][live], 0.0)), 1.0)
+    num = []
+    for k in range(lf.weights.shape[1]):
+        wk = lf.weights[None, :, k]
+        # e >= 0, so the product's ends are e_lo w and e_hi w, ordered by w's sign
+        a, b = e_lo * wk, e_hi * wk
+        num.append(fi.sum_interval((down(np.minimum(a, b)), up(np.maximum(a, b))), axis=1))
+    num = (np.stack([v[0] for v in num], axis=1), np.stack([v[1] for v in num], axis=1))
+    den = (fi.sum_lower(e_lo, axis=1)[:, None], fi.sum_upper(e_hi, axis=1)[:, None])
+    # num / den with den > 0: the ends are num / den_hi or num / den_lo, by num's sign
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cand = np.stack([num[0] / den[0], num[0] / den[1], num[1] / den[0], num[1] / den[1]])
+    ratio = (down(cand.min(axis=0)), up(cand.max(axis=0)))
+    return fi.mul(point(s[:, None]), ratio)
+
+
+def _slope_near_zero(lf: _Leaf, s_T: float) -> float:
+    """An upper bound of ``||F'||`` on ``[0, s_T]`` (cells of `dmp.slope_bound`), or inf."""
+    edges = np.linspace(0.0, s_T, TAIL_CELLS + 1)
+    edges[-1] = s_T
+    with np.errstate(all="ignore"):
+        bound, _ = _cell_bounds("discrete", lf.weights, lf.alpha_s, edges[:-1], edges[1:])
+    top = float(bound.max())
+    return top if math.isfinite(top) else math.inf
+
+
+def _step_map(a: Fraction, lam: Fraction, h: Fraction):
+    """Float enclosures of ``E = e^{A1 h}`` (4 entries) and ``g = int_0^h e^{A1 u} e2 du``."""
+    b = lam * lam / a
+    q = (-_arb(lam * h)).exp()
+    e11 = q * _arb(1 + lam * h)
+    e12 = q * _arb(a * h)
+    e21 = -q * _arb(b * h)
+    e22 = q * _arb(1 - lam * h)
+    g1 = _arb(a) * (1 - _arb(1 + lam * h) * q) / _arb(lam * lam)
+    g2 = _arb(h) * q
+    return [_iv(v) for v in (e11, e12, e21, e22)], [_iv(v) for v in (g1, g2)]
+
+
+def _nominal(x0, w, lam: Fraction, a: Fraction, h: Fraction) -> np.ndarray:
+    """Float nominal states (2, K + 1, n) from the closed form ``E^m = q^m (I + m h N)``,
+    ``xh_k = E^k x0 + sum_{j<k} E^{k-1-j} g w_j^T`` (any float approximation will do: the
+    residuals are enclosed afterwards)."""
+    lf, af, hf = float(lam), float(a), float(h)
+    q = math.exp(-lf * hf)
+    Nm = np.array([[lf, af], [-lf * lf / af, -lf]])
+    g = np.array([af * (1 - (1 + lf * hf) * q) / lf**2, hf * q])
+    K = w.shape[0]
+    wp = np.vstack([w, np.zeros((1, w.shape[1]))])  # w_K never enters xh_0..xh_K
+    P = lfilter([0.0, 1.0], [1.0, -q], wp, axis=0)  # sum_j q^{k-1-j} w_j
+    Q = lfilter([0.0, 0.0, q], [1.0, -2 * q, q * q], wp, axis=0)  # sum (k-1-j) q^{k-1-j} w_j
+    k = np.arange(K + 1)[:, None]
+    qk = q ** k
+    Nx0, Ng = Nm @ x0, Nm @ g
+    out = np.empty((2, K + 1, x0.shape[1]))
+    for r in range(2):
+        out[r] = qk * (x0[r] + k * hf * Nx0[r]) + g[r] * P + hf * Ng[r] * Q
+    out[:, 0] = x0  # exactly: the error recursion starts from D_0 = 0
+    return out
+
+
+def _kernels(a: Fraction, lam: Fraction, h: Fraction, M: int):
+    """Upper bounds of ``int_{mh}^{(m+1)h} k_y`` and ``|k_z|`` for m < M, and of their
+    masses beyond M h (arb closed forms)."""
+    A, L, H = _arb(a), _arb(lam), _arb(h)
+    inv_l2 = 1 / (L * L)
+
+    def phi(u):  # int_u^inf a x e^{-l x} dx = a (1 + l u) e^{-l u} / l^2
+        return A * (1 + L * u) * (-L * u).exp() * inv_l2
+
+    def psi(u):  # u e^{-l u}: the antiderivative of (1 - l u) e^{-l u}
+        return u * (-L * u).exp()
+
+    ky, kz = np.empty(M), np.empty(M)
+    peak = 1 / L
+    prev_phi, prev_psi = phi(arb(0)), psi(arb(0))
+    for m in range(M):
+        u1 = H * (m + 1)
+        nphi, npsi = phi(u1), psi(u1)
+        ky[m] = _upper(prev_phi - nphi)
+        u0 = H * m
+        if u0 < peak < u1 or peak.overlaps(u0) or peak.overlaps(u1):
+            top = psi(peak)
+            kz[m] = _upper((top - prev_psi) + (top - npsi))
+        else:
+            kz[m] = _upper(abs(npsi - prev_psi))
+        prev_phi, prev_psi = nphi, npsi
+    u = H * M
+    if not u > peak:
+        raise ArithmeticError("the kernel span must pass the z kernel's sign change")
+    return ky, kz, _upper(phi(u)), _upper(psi(u))
+
+
+def _powers(x: Fraction, K: int):
+    """Float enclosures (lo, hi) of ``e^{-x k}``, k = 0..K: blocks of q^i times (q^B)^j."""
+    B = max(1, int(math.isqrt(K + 1)))
+    q = (-_arb(x)).exp()
+    small = [arb(1)]
+    for _ in range(B - 1):
+        small.append(small[-1] * q)
+    qB = small[-1] * q
+    big = [arb(1)]
+    for _ in range(K // B):
+        big.append(big[-1] * qB)
+    s_iv = np.array([_iv(v) for v in small])
+    b_iv = np.array([_iv(v) for v in big])
+    lo = fi.mul((b_iv[:, None, 0], b_iv[:, None, 1]), (s_iv[None, :, 0], s_iv[None, :, 1]))
+    lo_k, hi_k = lo[0].ravel()[:K + 1], lo[1].ravel()[:K + 1]
+    return np.maximum(lo_k, 0.0), np.minimum(hi_k, 1.0)
+
+
+def _divide(iv, b: Fraction):
+    """Float enclosure of an interval vector divided by the exact b > 0."""
+    B = _arb(b)
+    lo = np.array([down(float((arb(v) / B).lower())) for v in iv[0]])
+    hi = np.array([up(float((arb(v) / B).upper())) for v in iv[1]])
+    return lo, hi
+
+
+def _shift(iv, c):
+    return fi.sub(iv, point(c))
+
+
+def _dist_rows(X, iv):
+    """Upper bounds of ``||X_k - v||`` over v in the interval vector iv, rows of X (P, n)."""
+    d = fi.sub(point(X), (np.asarray(iv[0])[None, :], np.asarray(iv[1])[None, :]))
+    return _norm_rows(np.maximum(np.abs(d[0]), np.abs(d[1])))
+
+
+def _norm_rows(m):
+    """Upper bounds of the Euclidean norms of the rows of a nonnegative array (P, n)."""
+    return up(np.sqrt(fi.sum_upper(up(m * m), axis=1)))
+
+
+def _dyadic_below(x: float) -> float:
+    return 2.0 ** math.floor(math.log2(x))
+
+
+def _dyadic_above(x: float) -> float:
+    return 2.0 ** math.ceil(math.log2(x))
+
+
+def _arb(x: Fraction) -> arb:
+    x = Fraction(x)
+    return arb(x.numerator) / arb(x.denominator)
+
+
+def _iv(x: arb) -> tuple[float, float]:
+    """Outward float bounds of an arb ball."""
+    return down(float(x.lower())), up(float(x.upper()))
+
+
+def _frac_iv(x: Fraction) -> tuple[float, float]:
+    return _iv(_arb(x))
+
+
+def _upper(x: arb) -> float:
+    return up(float(x.upper()))
