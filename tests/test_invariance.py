@@ -94,24 +94,29 @@ def test_modulated_3d_primitive(loop3d):
     assert elapsed < 2.0  # "well under 1 s" measured; slack for a loaded CI machine
 
 
-def test_centre_at_the_start_bounds_the_tail(letters):
-    """Centred at y0 the supremum is approached at t -> inf (the goal), in the tail: the
-    rest distance plus the tail's proven excess (measured ratio 1.004)."""
-    p = letters["A"]
+def test_centre_at_the_start_bounds_the_tail():
+    """A straight minimum-jerk reach centred at its start: the supremum is the limit
+    ||goal - y0||, approached as t -> inf, so the tail (the rest distance plus its proven
+    excess) is what bounds it (measured: bound / sampled max 1.0024)."""
+    t = np.linspace(0.0, 1.0, 200)
+    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    p = dmp.learn(t, np.stack([s, 0.5 * s], axis=1), "discrete", name="reach")
     got = position_bound(p, centre=p.y0)
     sampled = _sampled_max(p, p.y0, 1.5 * p.tau)
     assert float(got.bound) >= max(sampled, np.linalg.norm(p.goal - p.y0))
+    assert got.parts["tail"] >= got.parts["rest"] >= np.linalg.norm(p.goal - p.y0) * (1 - 1e-12)
     assert float(got.bound) <= TIGHT * sampled
 
 
 def test_a_huge_weight_gets_a_larger_sound_bound(letters):
     """One weight multiplied by 1000 (a tampered file): the slope bound grows with it, the
-    step shrinks, and the bound still holds (measured ratio 1.005)."""
+    step shrinks, and the bound still holds (at a looser tolerance, for speed: measured
+    ratio 1.020; 1.005 at the default)."""
     p = letters["A"]
     w = p.weights.copy()
     w[20, 0] *= 1e3
     huge = dataclasses.replace(p, weights=w)
-    got = position_bound(huge)
+    got = position_bound(huge, tolerance=0.03)
     sampled = _sampled_max(huge, huge.goal, 1.5)
     assert float(got.bound) >= sampled
     assert float(got.bound) > 50 * float(position_bound(p).bound)
