@@ -4,7 +4,10 @@ An orientation node is certified when (1) its chart node, the positional DMP on
 ``v = Log(R R_c^T)``, is certified by `dmp.certify.certify` (contraction of (v, z, phase),
 unchanged: the dynamics are a positional DMP's), and (2) the motion provably stays in a
 geodesic ball ``B(R_c, rho)`` with ``rho < pi``, where the chart is a diffeomorphism and
-||v|| is the geodesic distance to R_c. (2) is `invariance_bound`: with the deviation
+||v|| is the geodesic distance to R_c. (2) is `invariance_bound`: the validated enclosure
+of the chart motion by `dmp.invariance.position_bound` where it applies (discrete leaves
+and parallel trees at one tau; within about 0.5 % of the motion), else `kernel_bound`:
+with the deviation
 ``e = v - g`` from the chart goal g, ``e(t) = [Phi(t) e(0)]_v + int_0^t h(t - x) a P F(x) dx``
 for the critically damped system, with its positive kernel h of integral
 ``1/(tau^2 l^2) = 1/(alpha_z beta_z)`` and the transition bounded by the push envelope's
@@ -36,14 +39,58 @@ METHOD = "orientation:log_chart"
 
 
 def invariance_bound(node) -> tuple[Fraction | None, str]:
-    """(B, how) with ``||v(t)|| <= B`` for all t >= 0 proven (module docstring), or
-    (None, why not), for an orientation or pose node or plan."""
+    """(B, how) with ``||v(t)|| <= B`` for all t >= 0 proven, or (None, why not), for an
+    orientation or pose node or plan: the validated enclosure of `dmp.invariance` where it
+    applies (within about 0.5 % of the motion), else the kernel bound (module docstring)."""
+    from dmp.invariance import position_bound
+
+    node = as_orientation_node(node, "invariance_bound")
+    tight = position_bound(orientation_part(node), centre=np.zeros(3))
+    if tight.bound is not None:  # within ~0.5 %: the kernel bound is never below it by much
+        return Fraction(float_above(tight.bound)), (
+            f"||v(t)|| <= {float_above(tight.bound):.6g} rad for all t >= 0: validated "
+            f"enclosure of the chart motion (dmp.invariance, horizon {float(tight.horizon):.4g}"
+            f" s, step {float(tight.step):.3g} s, then the tail)")
+    kernel, how = kernel_bound(node)
+    if kernel is None:
+        return None, f"{how}; {tight.reason}"
+    return kernel, how
+
+
+def orientation_part(node):
+    """The chart node restricted to its three orientation coordinates: a pose's orientation
+    block is a DMP of its own (the dimensions are decoupled; one phase drives both)."""
+    from dataclasses import replace
+
+    from dmp.combine import Modulated, as_node
+
+    chart = as_node(node.chart_node(), "orientation_part")
+    if node.n_position == 0:
+        return chart
+    o = slice(node.n_position, node.n_position + 3)
+
+    def cut(nd):
+        if isinstance(nd, Modulated):
+            p = nd.primitive
+            sub = replace(p, weights=np.ascontiguousarray(p.weights[:, o]), y0=p.y0[o],
+                          yd0=p.yd0[o], goal=p.goal[o], dims=tuple(p.dims[o]) if p.dims
+                          else ())
+            return replace(nd, primitive=sub, rotation=np.asarray(nd.rotation)[o, o],
+                           offset=np.asarray(nd.offset)[o])
+        return replace(nd, nodes=tuple(cut(c) for c in nd.nodes), rotation=np.eye(3),
+                       offset=None if nd.offset is None else np.asarray(nd.offset)[o])
+
+    return cut(chart)
+
+
+def kernel_bound(node) -> tuple[Fraction | None, str]:
+    """(B, how) from the kernel argument of the module docstring, or (None, why not)."""
     from dmp.combine import Modulated, as_node
     from dmp.envelope import push_envelope
     from dmp.phase_envelope import _critically_damped, _leaf_factors
 
-    node = as_orientation_node(node, "invariance_bound")
-    chart = as_node(node.chart_node(), "invariance_bound")
+    node = as_orientation_node(node, "kernel_bound")
+    chart = as_node(node.chart_node(), "kernel_bound")
     dsys = build(chart)
     structure = structure_checks(dsys)
     if isinstance(structure, str):
