@@ -6,9 +6,11 @@ for all t >= 0, the forward invariance of a geodesic ball. `position_bound` prov
 radius for the ODE solution of ``dmp.compose.build(node)`` started at its own ``x0``.
 
 Scope: a discrete leaf (a `Primitive` or `Modulated`, any n, scale, rotation, time scale),
-or a parallel tree of discrete leaves that share one tau (no re-timed leaf), none delayed,
-with the critically damped transformation system (``c^2 = 4 a b`` exactly on the graph's
-Jacobian, as `dmp.phase_envelope` checks). Anything else gets the reason.
+or a parallel / sequence tree of discrete leaves that share one tau (no re-timed leaf),
+with delayed starts, sequence windows, children's and groups' time offsets and group
+offsets, and the critically damped transformation system (``c^2 = 4 a b`` exactly on the
+graph's Jacobian). Anything else gets the reason (a re-timed leaf, `dmp.compose.retiming`,
+runs its own transformation system: not covered).
 
 The argument
 ------------
@@ -17,16 +19,31 @@ Jacobian is the constant ``I_n (x) A1``, ``A1 = [[0, a], [-b, -2l]]`` (exact rat
 ``l^2 = a b``), and that every discrete phase has the constant Jacobian ``-r_j``. So,
 with x the 2 x n matrix of rows y and z,
 
-    x' = A1 x + e2 phi(t)^T,   phi(t) = f_z(0, 0, s(t)),   s_j(t) = e^{-r_j t}
+    x' = A1 x + e2 phi(t)^T,   phi(t) = f_z(t, 0, 0, s(t)),
+    s_j(t) = e^{-r_j max(0, t - t0_j)}
 
-(f affine in (y, z) with that constant block; the phases start at 1 and ``f_s(0) = 0``,
-both checked on the graph). The input is ``phi = phi0 + sum_l w_l (a_l/tau) R_l F_l(s_l)``
-with ``phi0`` the graph's own value at s = 0 (enclosed with arb over the graph,
-`contraction.interval_graph`), the leaf's scale a, rotation R, parallel weight product w,
-and ``F(s) = s sum_i w_i q_i(s)`` the forcing (normalised Gaussians, `dmp.basis`). That
-form is how `dmp.combine.Modulated.input` builds the graph (real arithmetic distributes
-over its float constants); it is compared with the graph's enclosure at a few phases
-(a consistency check, not the proof). The rest state is ``y* = phi0 / b``.
+(f affine in (y, z) with that constant block). The phases: each row is affine in s_j
+with slope -r_j, and on the graph (interval enclosures that are exact zeros)
+``f_s(t, 1) = 0`` for t in [0, t0^-] (the float below t0), ``f_s(t, 0) = 0`` for
+t >= t0 and ``f_s(t, 0)`` in [0, r] on the gap [t0^-, t0]; with s(0) = 1 this gives
+``e^{-r (t - t0^-)} <= s(t) <= e^{-r max(0, t - t0)}``, the enclosure used. A leaf not
+started at t = 0 contributes its start position at rest to ``x0``, which is the build's
+own initial state. The input is
+
+    phi(t) = sum_l act_l(t) (w_l (a_l/tau) R_l F_l(s_l) + c_l) + sum_g act_g(t) c_g
+
+with the leaf's scale a, rotation R, parallel weight product w, ``F(s) = s sum_i w_i
+q_i(s)`` the forcing (normalised Gaussians, `dmp.basis`), its constant ``c_l = (w/tau)
+(a R fl(K g) + fl(K b))`` (the graph's float constants, enclosed), each group offset
+``c_g = (w/tau) fl(K b_g)`` (`dmp.combine.group_offset`), and act the product of the
+sequence windows above (`dmp.combine.window` of t minus the sequence's start): every edge
+is nondecreasing in t (an affine map of t, clamped, then the cubic smoothstep, or a step),
+so its values at a step's two ends, in outward-rounded intervals, enclose it on the step.
+That form is how `dmp.compose._input` builds the graph (real arithmetic distributes over
+its float constants); it is compared with the graph's enclosure at a few phases and times
+(a consistency check, not the proof). Its limit ``phi0`` is the graph's own value at
+s = 0 and t = t_last (after every finite edge and every start, where every window is a
+constant), enclosed with arb over the graph; the rest state is ``y* = phi0 / b``.
 
 On ``[0, T]``, ``T = K h`` (h dyadic), split x into three parts:
 
@@ -41,8 +58,10 @@ On ``[0, T]``, ``T = K h`` (h dyadic), split x into three parts:
    ``[[-l, l], [0, -l]]``, whose logarithmic norm is ``-l/2``, so ``|E|_T <= e^{-l h/2}``
    there and ``|D_k|_T <= max_j |R_j|_T / (1 - e^{-l h/2})``: no wrapping effect (the
    interval enclosure of E is used only for the one-step residuals).
-2. the *Lipschitz* part: the response to ``phi(s(t)) - w_k``, of norm at most
-   ``rho_k = sum_l w_l |a_l/tau| ||R_l|| L_l |s_l(t) - s_hat_l,k| + |enclosure radius|``
+2. the *Lipschitz* part: the response to ``phi(t) - w_k``, of norm at most
+   ``rho_k = |enclosure radius| + sum_l [|act_hat| n_l L_l |s_l - s_hat_l|
+   + |act_l - act_hat_l| (||G_l(s_hat_l)|| + n_l L_l |s_l - s_hat_l|)]
+   + sum_g |act_g - act_hat_g| ||c_g||`` (``G = w (a/tau) R F + c``, ``n_l = |w a/tau| ||R||``)
    on step k, with ``L_l = sup ||F_l'||`` (`dmp.slope_bound.forcing_slope_bound`,
    rigorous). Its position is ``int_0^t k_y(t - u) delta(u) du`` with the kernel
    ``k_y(u) = a u e^{-l u} >= 0`` (critical damping), so its norm at any time of step k is
@@ -56,12 +75,13 @@ On ``[0, T]``, ``T = K h`` (h dyadic), split x into three parts:
    the step, so x' solves ``x'' = A1 x'`` there and ``||yh''|| = a ||zh'|| <= a (a b h
    ||zh_k|| + ||zh'_k||)`` (h <= 1/l), with ``zh'_k = -b yh_k - 2 l zh_k + w_k`` enclosed.
 
-For ``t >= T``: the state at T is enclosed (all three parts); its free motion towards
-``y*`` is bounded by the push envelope's rate-0 gains (`dmp.envelope.push_envelope`:
-``||dy(t)|| <= g_y ||dy|| + g ||z||``), and the remaining input ``||phi - phi0|| <=
-sum_l K_l s_l(T) e^{-r_l (t - T)}`` (``F(0) = 0``, ``K_l = w_l |a_l/tau| ||R_l|| L_l``
-with ``L_l`` bounded on ``[0, s_l(T)]``) moves the position by at most ``sum_l a K_l
-s_l(T) / (l - r_l)^2`` (`dmp.phase_envelope`'s kernel integral). So
+For ``t >= T >= t_last`` (every activation constant): the state at T is enclosed (all
+three parts); its free motion towards ``y*`` is bounded by the push envelope's rate-0
+gains (`dmp.envelope.push_envelope`: ``||dy(t)|| <= g_y ||dy|| + g ||z||``), and the
+remaining input ``||phi - phi0|| <= sum_l |act_l| K_l s_l(T) e^{-r_l (t - T)}``
+(``F(0) = 0``, ``K_l = w_l |a_l/tau| ||R_l|| L_l`` with ``L_l`` bounded on
+``[0, s_l(T)]``) moves the position by at most
+``sum_l |act_l| a K_l s_l(T) / (l - r_l)^2`` (`dmp.phase_envelope`'s kernel integral). So
 
     sup_t ||y(t) - c|| <= max( max_k [step k's bound], ||y* - c|| + tail ).
 
@@ -79,7 +99,11 @@ through the positive kernel without any norm (no factor lost to a metric's condi
 number), leaves one loss that matters, about ``|scale| a^2 L r h s(t) / (2 l^2)`` at time
 t (a = 1/tau), linear in h.
 
-Weak points: the Lipschitz part uses one slope bound L for the whole phase (local slope
+Weak points: the leaves' constants and the windows are the construction's formulas
+(compared with the graph at sampled (t, s) only), and the windows' constancy after t_last
+is read from their formula, not from the graph; a hard switch inside a step costs that
+step a jump of the whole leaf input (small: one step's kernel mass). The Lipschitz part
+uses one slope bound L for the whole phase (local slope
 bounds on fine cells would allow larger steps, but cost ~0.25 ms a cell); the input's
 form is the construction's (`dmp.combine.Modulated.input`), compared with the graph at a
 few phases only; the bound is for the ODE, not for the RK4 rollout (which follows it to
@@ -104,13 +128,23 @@ from contraction.exact import float_above
 from contraction.float_intervals import down, point, up
 from contraction.interval_graph import IntervalFunction, box_args, to_float_bounds
 from dmp import basis
-from dmp.combine import Modulated, Parallel, Sequence, as_node
+from dmp.combine import Modulated, Parallel, Sequence, as_node, group_offset
 from dmp.compose import build
 from dmp.coupling import rotation_norm_bound
 from dmp.envelope import push_envelope
-from dmp.phase_envelope import _critically_damped, _leaf_factors, forcing_slope
-from dmp.slope_bound import _cell_bounds
+from dmp.phase_envelope import forcing_slope
 from dmp.structure import structure_checks
+
+# Private helpers of other modules (they should become public): imported guarded, so that a
+# rename makes `position_bound` answer with a reason (or a looser bound), never fail to import.
+try:
+    from dmp.phase_envelope import _critically_damped
+except ImportError:  # pragma: no cover - the same rule, kept here
+    _critically_damped = None
+try:
+    from dmp.slope_bound import _cell_bounds
+except ImportError:  # pragma: no cover - the tail then uses the global slope bound
+    _cell_bounds = None
 
 #: Default relative size of the Lipschitz part and of the tail excess (of the bound).
 TOLERANCE = 1e-2
@@ -178,7 +212,8 @@ def _none(reason: str) -> InvarianceBound:
 
 @dataclass
 class _Leaf:
-    """One discrete leaf's input ``gain R F(s)`` (gain = w a / tau, enclosed), phase rate r."""
+    """One discrete leaf's input ``act(t) (gain R F(s) + const)`` (gain = w a / tau,
+    enclosed), phase rate r, start t0 (its phase held at 1 until then)."""
 
     label: str
     weights: np.ndarray  # (N, n)
@@ -190,6 +225,17 @@ class _Leaf:
     rate: Fraction
     slope: Fraction  # sup ||F'|| on [0, 1]
     alpha_s: float
+    t0: float = 0.0  # max(start, 0): s = 1 on [0, t0], e^{-r (t - t0)} after
+    const: tuple = None  # float interval vector (n,): (w / tau) (a R fl(K g) + fl(K b))
+    windows: tuple = ()  # ((sequence start, (t1, t2, t3, t4)), ...) above the leaf
+
+
+@dataclass
+class _Group:
+    """A group's offset: the constant input ``act(t) (w / tau) fl(K b)``."""
+
+    const: tuple  # float interval vector (n,)
+    windows: tuple
 
 
 @dataclass
@@ -199,11 +245,13 @@ class _Model:
     b: Fraction
     lam: Fraction
     x0: np.ndarray  # (2, n): y and z rows
-    phi0: tuple  # float interval vectors (n,): the graph's input at s = 0, over tau
+    phi0: tuple  # float interval vectors (n,): the graph's input at s = 0 for t >= t_last
     rest: tuple  # float interval vectors (n,): y* = phi0 / b
     leaves: list
     push: tuple  # (g_y, g): the push envelope's rate-0 gains
     checks: list
+    groups: list = field(default_factory=list)
+    t_last: float = 0.0  # every window edge and every start is at or before it
 
 
 def position_bound(node, centre=None, horizon: float | None = None, *,
@@ -213,11 +261,12 @@ def position_bound(node, centre=None, horizon: float | None = None, *,
 
     Parameters
     ----------
-    node : Primitive, Modulated or Parallel (of discrete leaves sharing one tau)
+    node : Primitive, Modulated, Parallel or Sequence (of discrete leaves sharing one tau)
     centre : array_like, shape (n,), optional
         Default: the plan's goal (`dmp.runner.plan_goal`), where it comes to rest.
     horizon : float, optional
-        T, the end of the stepped part (default: chosen so that the tail is negligible).
+        T, the end of the stepped part (default: chosen so that the tail is negligible);
+        raised to the last window edge or start when it is before it.
     step : float, optional
         h (rounded down to a dyadic rational, at most 1/(4 l)); default: chosen so that
         the Lipschitz part is about `tolerance` of the bound.
@@ -248,7 +297,8 @@ def position_bound(node, centre=None, horizon: float | None = None, *,
     r_min = min(lf.rate for lf in model.leaves)
     # first pass: coarse, to measure the movement (its bound is sound too)
     h = h_max if step is None else min(h_max, _dyadic_below(step))
-    T = horizon if horizon is not None else math.log(1e2) / float(r_min)
+    T = horizon if horizon is not None else model.t_last + math.log(1e2) / float(r_min)
+    T = max(T, model.t_last)
     try:
         best = _pass(model, c, h, T)
     except BeyondRange as err:
@@ -277,12 +327,46 @@ def position_bound(node, centre=None, horizon: float | None = None, *,
     return best
 
 
+def _walk(node, start: float, w: Fraction, wins: tuple):
+    """("leaf", leaf, w, windows, start) and ("group", offset, w, windows) in the order
+    `dmp.compose._input` builds them, with its float arithmetic on the start times: w the
+    product of the parallel weights above, windows the (sequence start, window) pairs."""
+    start = start + node.t_offset
+    if isinstance(node, Modulated):
+        yield "leaf", node, w, wins, start
+        return
+    b = group_offset(node)
+    if b is not None:
+        yield "group", np.asarray(b, float), w, wins
+    if isinstance(node, Parallel):
+        for nd, wi in zip(node.nodes, node.weights, strict=True):
+            yield from _walk(nd, start, w * Fraction(float(wi)), wins)
+    elif isinstance(node, Sequence):
+        for nd, off, win in zip(node.nodes, node.t_offsets, node.windows, strict=True):
+            yield from _walk(nd.shifted(off), start, w, (*wins, (start, tuple(win))))
+    else:
+        raise TypeError(f"not a combination node: {type(node).__name__}")
+
+
+def _shared_block(A, n: int):
+    """(a, l) of the critically damped block (`dmp.phase_envelope._critically_damped`,
+    re-checked here: ``A = I_n (x) [[0, a], [-b, -2 l]]`` with ``l^2 = a b``), or None."""
+    got = _critically_damped(A, n) if _critically_damped is not None else None
+    a00, a, mb, mc = A[0][0], A[0][n], A[n][0], A[n][n]
+    try:
+        a, b, c = Fraction(a), -Fraction(mb), -Fraction(mc)
+    except (TypeError, ValueError):
+        return None
+    if a00 != 0 or a <= 0 or c <= 0 or c * c != 4 * a * b:
+        return None
+    if got is not None and tuple(got) != (a, c / 2):
+        return None  # the helper disagrees with its documented rule: no bound
+    return a, c / 2
+
+
 def _model(node) -> _Model | str:
     """The linear model of the plan, checked on its graph, or the reason it has none."""
     leaves = list(node.leaves())
-    if not _parallel_only(node):
-        return ("only a discrete leaf or a parallel tree of them is covered (a sequence's "
-                "windows make the input time-varying)")
     for lf in leaves:
         if lf.primitive.kind != "discrete":
             return f"leaf {lf.primitive.name or '?'!r} is rhythmic: only discrete leaves are " \
@@ -292,28 +376,36 @@ def _model(node) -> _Model | str:
     except (PreconditionError, InputError) as err:  # e.g. leaves of different alpha_z
         return f"composition: {err}"
     if dsys.retimed:
-        return "a leaf is re-timed (its own transformation system): not covered"
+        return ("a leaf is re-timed (its own transformation system, input c_p p + c_y y_l + "
+                "c_z z_l): not covered")
     structure = structure_checks(dsys)
     if isinstance(structure, str):
         return f"structure: {structure}"
     n = dsys.n_dims
-    shared = _critically_damped(structure.A, n)
+    shared = _shared_block(structure.A, n)
     if shared is None:
         return ("the transformation system is not critically damped (beta_z != alpha_z / 4): "
                 "no positive position kernel")
     a, lam = shared
     b = lam * lam / a
     sysm = dsys.system
-    if ca.depends_on(sysm.f, sysm.t):
-        return "the vector field depends on t (a delayed start): not covered"
-    if ca.depends_on(sysm.f[0:n], sysm.x[2 * n:]):
-        return "the position rows read a phase"
-    factors = list(_leaf_factors(node, Fraction(1)))
+    if ca.depends_on(sysm.f[0:n], sysm.x[2 * n:]) or ca.depends_on(sysm.f[0:n], sysm.t):
+        return "the position rows read a phase or the time"
     tau = 1 / a
+    items = list(_walk(node, 0.0, Fraction(1), ()))
+    leaf_items = [it for it in items if it[0] == "leaf"]
+    K = float(dsys.alpha_z) * float(dsys.beta_z)  # the graph's az_bz of group offsets
+    groups = []
+    for _, off, w, wins in (it for it in items if it[0] == "group"):
+        groups.append(_Group(fi.mul(_frac_iv(w * a), point(K * off)), wins))
     out = []
-    for (label, leaf, sl, start), (_, w) in zip(dsys.leaves, factors, strict=True):
-        if start != 0.0 or float(dsys.x0[sl][0]) != 1.0:
-            return f"leaf {label} does not start at t = 0 with s = 1"
+    t_last = 0.0
+    for (label, leaf, sl, start), (_, leaf2, w, wins, start2) in zip(dsys.leaves, leaf_items,
+                                                                      strict=True):
+        if leaf2.primitive is not leaf.primitive or start2 != start:
+            return f"leaf {label}: the tree walk does not match the build (start {start:g})"
+        if float(dsys.x0[sl][0]) != 1.0:
+            return f"leaf {label} does not start with s = 1"
         p = leaf.primitive
         rate = structure.discrete_rates[label]
         if not rate < lam:
@@ -321,24 +413,40 @@ def _model(node) -> _Model | str:
         gain = Fraction(w) * Fraction(float(leaf.scale)) / tau
         norm = abs(gain) * rotation_norm_bound(leaf.rotation)
         cen, wid = basis.gaussian_centres(p.n_basis, p.alpha_s)
-        out.append(_Leaf(label, np.asarray(p.weights, float), cen, wid, _frac_iv(gain),
-                         np.asarray(leaf.rotation, float), float_above(norm), rate,
-                         forcing_slope(p), float(p.alpha_s)))
-    # the graph at the rest of every phase (s = 0): f_y = 0, f_s = 0, f_z = phi0
-    graph = IntervalFunction(sysm.f, [sysm.x])
+        R = np.asarray(leaf.rotation, float)
+        ab = p.alpha_z * p.beta_z  # the graph's constants fl(ab g) and fl(ab b)
+        cg, cb = ab * np.asarray(p.goal, float), ab * np.asarray(leaf.offset, float)
+        Rg = fi.sum_interval(fi.mul(point(R), point(cg[None, :])), axis=1)
+        const = fi.add(fi.mul(_frac_iv(gain), Rg), fi.mul(_frac_iv(w * a), point(cb)))
+        t0 = max(float(start), 0.0)
+        why = _phase_is_held_then_free(sysm, sl, rate, t0)
+        if why:
+            return f"leaf {label}: {why}"
+        out.append(_Leaf(label, np.asarray(p.weights, float), cen, wid, _frac_iv(gain), R,
+                         float_above(norm), rate, forcing_slope(p), float(p.alpha_s), t0,
+                         const, wins))
+        t_last = max(t_last, t0)
+    for wins in [lf.windows for lf in out] + [g.windows for g in groups]:
+        for s0, win in wins:
+            finite = [v for v in win if math.isfinite(v)]
+            t_last = max(t_last, float(up(s0 + max(finite))))
+    # the graph at the rest of every phase (s = 0) at t_last: f_z = phi0, the same for every
+    # t >= t_last (every finite window edge is done: the windows are constants there)
+    graph = IntervalFunction(sysm.f, [sysm.x, sysm.t])
     zeros = np.zeros(sysm.x.numel())
-    lo, hi = (v.ravel() for v in to_float_bounds(graph(box_args(zeros, zeros))))
-    if not np.all(np.isfinite(lo)) or not np.all(np.isfinite(hi)):
+    late = box_args(np.r_[zeros, t_last], np.r_[zeros, t_last])
+    lo, hi = (v.ravel() for v in to_float_bounds(graph(late)))
+    if not np.all(np.isfinite(lo[n:2 * n])) or not np.all(np.isfinite(hi[n:2 * n])):
         return "the graph has no finite enclosure at s = 0"
-    # the y rows and the phases vanish there exactly: the substituted graph is the
-    # structural zero (an enclosure only says "within a float of 0")
-    at_rest = ca.substitute(sysm.f, sysm.x, ca.DM.zeros(sysm.x.numel()))
-    if not all(at_rest[i].is_zero() for i in [*range(n), *range(2 * n, len(lo))]):
-        return "the graph's y rows or phases are not exactly 0 at y = z = s = 0"
+    # the y rows vanish at z = 0 exactly: the substituted graph is the structural zero
+    at_rest = ca.substitute(sysm.f[0:n], sysm.x, ca.DM.zeros(sysm.x.numel()))
+    if not all(at_rest[i].is_zero() for i in range(n)):
+        return "the graph's y rows are not exactly 0 at z = 0"
     phi0 = (lo[n:2 * n], hi[n:2 * n])
     rest = _divide(phi0, b)
-    why = _consistent(graph, sysm.x.numel(), n, out, phi0,
-                      [lf[2] for lf in dsys.leaves])
+    times = _check_times(out, groups, t_last)
+    why = _consistent(graph, sysm.x.numel(), n, out, groups, [lf[2] for lf in dsys.leaves],
+                      times)
     if why:
         return why
     env = push_envelope(dsys.alpha_z, dsys.beta_z, dsys.tau)
@@ -346,37 +454,131 @@ def _model(node) -> _Model | str:
     if not r0:
         return "no rate-0 push envelope"
     x0 = np.vstack([dsys.x0[:n], dsys.x0[n:2 * n]])
+    delayed = [lf.label for lf in out if lf.t0 > 0]
+    windowed = any(lf.windows for lf in out) or bool(groups)
     checks = structure.checks + [
         f"critically damped: c^2 = 4 a b exactly, l = {float(lam):.6g}/s; phases "
-        f"s_j = e^(-r_j t) exactly (r_j < l), starting at 1, f_s(0) = 0 on the graph",
-        "input phi = phi0 + sum_l w_l (a_l/tau) R_l F_l(s_l): phi0 enclosed over the graph "
-        "(arb); the form agrees with the graph's enclosure at phases "
-        f"{', '.join(f'{v:g}' for v in CHECK_PHASES)} (consistency check, sampled)",
+        "s_j = e^(-r_j max(0, t - t0_j)) (r_j < l, s_j(0) = 1): the phase rows are affine "
+        "in s with the constant slope -r_j, and on the graph (interval, exact zeros) "
+        "f_s(t, 1) = 0 before t0_j, f_s(t, 0) = 0 from t0_j on"
+        + (f" (delayed: {', '.join(delayed)})" if delayed else ""),
+        "input phi = sum_l act_l(t) (w_l (a_l/tau) R_l F_l(s_l) + c_l) + group offsets"
+        + (" (act_l: products of the smoothstep windows, enclosed on every step from "
+           "their formula)" if windowed else "")
+        + "; its limit phi0 enclosed over the graph (arb, t >= the last edge, s = 0); the "
+        "form agrees with the graph's enclosure at phases "
+        f"{', '.join(f'{v:g}' for v in CHECK_PHASES)} and {len(times)} times "
+        "(consistency check, sampled)",
         "slopes sup ||F_l'|| proven (dmp.slope_bound, Taylor form on cells)",
         "tail: push envelope at rate 0 (exact) and the kernel integral a K s(T)/(l - r)^2"]
-    return _Model(n, a, b, lam, x0, phi0, rest, out, (r0[0][1], r0[0][0]), checks)
+    return _Model(n, a, b, lam, x0, phi0, rest, out, (r0[0][1], r0[0][0]), checks, groups,
+                  t_last)
 
 
-def _parallel_only(node) -> bool:
-    if isinstance(node, Modulated):
-        return True
-    if isinstance(node, Sequence):
-        return False
-    return isinstance(node, Parallel) and all(_parallel_only(c) for c in node.nodes)
+def _phase_is_held_then_free(sysm, sl, rate: Fraction, t0: float) -> str | None:
+    """None if the graph's phase row (affine in s with slope -r, `structure_checks`) has
+    ``f_s(t, 1) = 0`` for t in [0, t0^-] and ``f_s(t, 0) = 0`` for t >= t0 (exact zero
+    enclosures), and ``f_s(t, 0)`` in [0, r] on the float gap [t0^-, t0]: then s = 1 up to
+    t0^- and ``e^{-r (t - t0^-)} <= s(t) <= e^{-r max(0, t - t0)}`` (how `_pass` encloses
+    it)."""
+    k = sl.start
+    f = IntervalFunction(sysm.f[k], [sysm.x, sysm.t])
+    x = np.zeros(sysm.x.numel())
 
+    def at(s, t_lo, t_hi):
+        x[k] = s
+        return f(box_args(np.r_[x, t_lo], np.r_[x, t_hi]))[0][0]
 
-def _consistent(graph, n_states, n, leaves, phi0, slices) -> str | None:
-    """None if the model's input encloses values that meet the graph's at CHECK_PHASES."""
-    x = np.zeros(n_states)
-    for s in CHECK_PHASES:
-        for sl in slices:
-            x[sl] = s
-        lo, hi = (v.ravel()[n:2 * n] for v in to_float_bounds(graph(box_args(x, x))))
-        model = _input_at(leaves, phi0, [np.array([s])] * len(leaves))
-        if np.any(model[0][0] > hi) or np.any(model[1][0] < lo):
-            return (f"the graph's input at s = {s:g} is not the one modelled "
-                    "(phi0 + sum w a R F(s) / tau)")
+    def zero(v):
+        return v[0] == 0 and v[1] == 0
+
+    if not zero(at(0.0, t0, math.inf)):
+        return "its phase does not rest at s = 0 after its start (graph)"
+    if t0 > 0:
+        before = math.nextafter(t0, -math.inf)
+        if not zero(at(1.0, 0.0, before)):
+            return "its phase is not held at s = 1 before its start (graph)"
+        gap = at(0.0, before, t0)
+        r_up = _upper(_arb(rate))
+        if not (gap[0] >= 0 and float(gap[1]) <= r_up):
+            return "its phase's start switch is not a step in [0, r] (graph)"
     return None
+
+
+def _check_times(leaves, groups, t_last: float) -> list:
+    """Times of the consistency check: 0, each finite edge's midpoint, and after t_last."""
+    times = {0.0, t_last + 1.0}
+    for wins in [lf.windows for lf in leaves] + [g.windows for g in groups]:
+        for s0, (t1, t2, t3, t4) in wins:
+            times.add(max(0.0, s0 + 0.5 * (t1 + t2)))
+            if math.isfinite(t4):
+                times.add(max(0.0, s0 + 0.5 * (t3 + t4)))
+    return sorted(times)[:12]
+
+
+def _consistent(graph, n_states, n, leaves, groups, slices, times) -> str | None:
+    """None if the model's input encloses values that meet the graph's at CHECK_PHASES
+    and the given times."""
+    x = np.zeros(n_states)
+    for t in times:
+        tt = np.array([t])
+        acts = [_activation(lf.windows, tt, tt) for lf in leaves]
+        gacts = [_activation(g.windows, tt, tt) for g in groups]
+        for s in CHECK_PHASES:
+            for sl in slices:
+                x[sl] = s
+            lo, hi = (v.ravel()[n:2 * n]
+                      for v in to_float_bounds(graph(box_args(np.r_[x, t], np.r_[x, t]))))
+            model = _input_at(leaves, groups, [np.array([s])] * len(leaves), acts, gacts)
+            if np.any(model[0][0] > hi) or np.any(model[1][0] < lo):
+                return (f"the graph's input at s = {s:g}, t = {t:g} is not the one modelled "
+                        "(sum act (w a R F(s) / tau + c) + group offsets)")
+    return None
+
+
+def _edge(t_lo, t_hi, s0: float, a: float, b: float):
+    """Enclosure (lo, hi) of the graph's edge (`dmp.combine._edge` of ``t - s0``) over
+    [t_lo, t_hi] (arrays): nondecreasing in t, so its values at the two ends bound it."""
+    def value(t, low):
+        d = fi.sub(fi.sub(point(t), point(s0)), point(a))  # (t - s0) - a, exact reals
+        if b > a:
+            wdt = b - a  # the graph's constant fl(b - a)
+            u = fi.mul(d, (down(1.0 / wdt), up(1.0 / wdt)))
+            c = np.clip(u[0] if low else u[1], 0.0, 1.0)  # clamp: monotone
+            S = fi.mul(fi.sq(point(c)), fi.sub(point(3.0), fi.mul(point(2.0), point(c))))
+            return np.clip(S[0] if low else S[1], 0.0, 1.0)  # the clamped cubic is in [0, 1]
+        # a step at a: 1 where t - s0 >= a
+        return np.where(d[0] >= 0, 1.0, 0.0) if low else np.where(d[1] >= 0, 1.0, 0.0)
+    return value(np.asarray(t_lo, float), True), value(np.asarray(t_hi, float), False)
+
+
+def _activation(windows, t_lo, t_hi):
+    """Enclosure (lo, hi) of the product of the windows over [t_lo, t_hi] (arrays)."""
+    t_lo = np.asarray(t_lo, float)
+    acc = (np.ones(t_lo.shape), np.ones(t_lo.shape))
+    for s0, (t1, t2, t3, t4) in windows:
+        w = _edge(t_lo, t_hi, s0, t1, t2)
+        if not math.isinf(t3):
+            w = fi.sub(w, _edge(t_lo, t_hi, s0, t3, t4))
+        acc = fi.mul(acc, w)
+    if not windows:
+        return np.ones(t_lo.shape), np.ones(t_lo.shape)
+    return acc
+
+
+def _phases(lf: _Leaf, h: float, K: int):
+    """Enclosures (lo, hi) of s(t_k), k = 0..K, ``t_k = k h`` (`_phase_is_held_then_free`:
+    ``e^{-r (t - t0^-)} <= s <= e^{-r max(0, t - t0)}``)."""
+    lo_k, hi_k = _powers(lf.rate * Fraction(h), K)
+    if lf.t0 <= 0:
+        return lo_k, hi_k
+    tk = np.arange(K + 1) * h  # exact: h dyadic
+    before = math.nextafter(lf.t0, -math.inf)
+    up_f = _iv((_arb(lf.rate) * arb(lf.t0)).exp())[1]
+    lo_f = _iv((_arb(lf.rate) * arb(before)).exp())[0]
+    hi = np.where(tk <= lf.t0, 1.0, np.minimum(up(hi_k * up_f), 1.0))
+    lo = np.where(tk <= before, 1.0, np.maximum(down(lo_k * lo_f), 0.0))
+    return np.minimum(lo, hi), hi
 
 
 def _pass(model: _Model, c: np.ndarray, h: float, T: float) -> InvarianceBound:
@@ -386,22 +588,40 @@ def _pass(model: _Model, c: np.ndarray, h: float, T: float) -> InvarianceBound:
     T = K * h
     hq = Fraction(h)
     lamf, af, bf = (_frac_iv(v) for v in (lam, a, b))
-    # the phases: s_k = e^{-r k h}, enclosed; s_hat_k the midpoint of step k's interval
+    # the phases: s(t_k) enclosed (held at 1 until a delayed start); s_hat_k inside step
+    # k's interval [s(t_{k+1}), s(t_k)]; the activations enclosed on every step
+    tk = np.arange(K + 1) * h  # exact: h dyadic
     s_hi, s_hat, half = [], [], []
     for lf in model.leaves:
-        lo_k, hi_k = _powers(lf.rate * hq, K)
+        lo_k, hi_k = _phases(lf, h, K)
         s_hi.append(hi_k)
         mid = np.minimum(np.maximum(0.5 * (lo_k[1:] + hi_k[:-1]), lo_k[1:]), hi_k[:-1])
         s_hat.append(mid)
         half.append(np.maximum(fi.sub(point(hi_k[:-1]), point(mid))[1],
                                fi.sub(point(mid), point(lo_k[1:]))[1]))
-    w_lo, w_hi = _input_at(model.leaves, model.phi0, s_hat)  # (K, n) each
+    act = [_activation(lf.windows, tk[:-1], tk[1:]) for lf in model.leaves]
+    gact = [_activation(g.windows, tk[:-1], tk[1:]) for g in model.groups]
+    act_hat = [np.minimum(np.maximum(0.5 * (lo + hi), lo), hi) for lo, hi in act]
+    gact_hat = [np.minimum(np.maximum(0.5 * (lo + hi), lo), hi) for lo, hi in gact]
+    terms = []
+    w_lo, w_hi = _input_at(model.leaves, model.groups, s_hat,
+                           [point(v) for v in act_hat], [point(v) for v in gact_hat],
+                           terms)  # (K, n) each
     w = np.minimum(np.maximum(0.5 * (w_lo + w_hi), w_lo), w_hi)
     box = _norm_rows(np.maximum(fi.sub(point(w_hi), point(w))[1],
                                 fi.sub(point(w), point(w_lo))[1]))
+    # |act G(s) - act_hat G(s_hat)| <= |act - act_hat| (|G(s_hat)| + n L |s - s_hat|)
+    #                                  + |act_hat| n L |s - s_hat|
     rho = box
-    for lf, hw in zip(model.leaves, half, strict=True):
-        rho = up(rho + up(up(lf.norm * float_above(lf.slope)) * hw))
+    for lf, hw, (lo, hi), ah, G in zip(model.leaves, half, act, act_hat, terms, strict=True):
+        moved = up(up(lf.norm * float_above(lf.slope)) * hw)
+        d_act = np.maximum(fi.sub(point(hi), point(ah))[1], fi.sub(point(ah), point(lo))[1])
+        size = _norm_rows(np.maximum(np.abs(G[0]), np.abs(G[1])))
+        rho = up(rho + up(up(np.abs(ah) * moved) + up(d_act * up(size + moved))))
+    for g, (lo, hi), ah in zip(model.groups, gact, gact_hat, strict=True):
+        d_act = np.maximum(fi.sub(point(hi), point(ah))[1], fi.sub(point(ah), point(lo))[1])
+        size = float(_norm_rows(np.maximum(np.abs(g.const[0]), np.abs(g.const[1]))[None, :])[0])
+        rho = up(rho + up(d_act * size))
     # nominal centres (floats), then the rigorous residuals of the exact step map
     E, g = _step_map(a, lam, hq)
     C = _nominal(model.x0, w, lam, a, hq)
@@ -445,10 +665,16 @@ def _pass(model: _Model, c: np.ndarray, h: float, T: float) -> InvarianceBound:
     z_T = up(ez[-1] + zeta_T)
     g_y, g_all = (float_above(v) for v in model.push)
     forced = 0.0
+    t_end = np.array([T])
     for lf, hi_k in zip(model.leaves, s_hi, strict=True):
+        # t >= T >= t_last: the activation is constant, the phase e^{-r (t - T)} s(T)
+        lo, hi = _activation(lf.windows, t_end, t_end)
+        on = float(max(abs(lo[0]), abs(hi[0])))
+        if on == 0.0:
+            continue
         s_T = float(hi_k[-1])
         slope = min(float_above(lf.slope), _slope_near_zero(lf, s_T))
-        k_tail = up(up(lf.norm * slope) * s_T)
+        k_tail = up(up(up(lf.norm * slope) * s_T) * on)
         forced = up(forced + up(k_tail * float_above(a / (lam - lf.rate) ** 2)))
     rest = float(_dist_rows(np.zeros((1, n)), _shift(model.rest, c))[0])
     tail = up(up(rest + up(up(g_y * e_T) + up(g_all * z_T))) + forced)
@@ -465,17 +691,24 @@ def _pass(model: _Model, c: np.ndarray, h: float, T: float) -> InvarianceBound:
     return InvarianceBound(Fraction(up(bound)), T, h, c, checks, parts)
 
 
-def _input_at(leaves, phi0, s_points):
-    """Enclosure (lo, hi), (P, n) each, of ``phi0 + sum_l gain_l R_l F_l(s_l)`` at the
-    points s_points[l] (P,)."""
-    P, n = len(s_points[0]), len(phi0[0])
-    acc = (np.broadcast_to(phi0[0], (P, n)), np.broadcast_to(phi0[1], (P, n)))
-    for lf, s in zip(leaves, s_points, strict=True):
+def _input_at(leaves, groups, s_points, acts, gacts, terms=None):
+    """Enclosure (lo, hi), (P, n) each, of ``sum_l act_l (gain_l R_l F_l(s_l) + c_l) +
+    sum_g act_g c_g`` at the points s_points[l] (P,), activations acts[l] and gacts[g]
+    (intervals (P,)); `terms` (a list) gets each leaf's ``gain R F + c`` enclosure."""
+    P, n = len(s_points[0]), leaves[0].weights.shape[1]
+    acc = (np.zeros((P, n)), np.zeros((P, n)))
+    for lf, s, ac in zip(leaves, s_points, acts, strict=True):
         F = _forcing_at(lf, s)  # (P, n)
         # (R F)_i = sum_j R_ij F_j, as an interval (P, n, n) summed over j
         RF = fi.sum_interval(fi.mul(point(lf.rotation[None, :, :]),
                                     (F[0][:, None, :], F[1][:, None, :])), axis=2)
-        acc = fi.add(acc, fi.mul(lf.gain, RF))
+        G = fi.add(fi.mul(lf.gain, RF), (lf.const[0][None, :], lf.const[1][None, :]))
+        if terms is not None:
+            terms.append(G)
+        acc = fi.add(acc, fi.mul((ac[0][:, None], ac[1][:, None]), G))
+    for g, ac in zip(groups, gacts, strict=True):
+        acc = fi.add(acc, fi.mul((ac[0][:, None], ac[1][:, None]),
+                                 (g.const[0][None, :], g.const[1][None, :])))
     return acc
 
 
@@ -509,11 +742,20 @@ def _forcing_at(lf: _Leaf, s: np.ndarray):
 
 
 def _slope_near_zero(lf: _Leaf, s_T: float) -> float:
-    """An upper bound of ``||F'||`` on ``[0, s_T]`` (cells of `dmp.slope_bound`), or inf."""
+    """An upper bound of ``||F'||`` on ``[0, s_T]`` (cells of `dmp.slope_bound`), or inf
+    (also when that private helper is missing or answers out of shape)."""
+    if _cell_bounds is None:
+        return math.inf
     edges = np.linspace(0.0, s_T, TAIL_CELLS + 1)
     edges[-1] = s_T
     with np.errstate(all="ignore"):
-        bound, _ = _cell_bounds("discrete", lf.weights, lf.alpha_s, edges[:-1], edges[1:])
+        try:
+            bound, _ = _cell_bounds("discrete", lf.weights, lf.alpha_s, edges[:-1], edges[1:])
+            bound = np.asarray(bound, float)
+        except (TypeError, ValueError):
+            return math.inf
+    if bound.shape != (TAIL_CELLS,) or np.any(np.isnan(bound)) or np.any(bound < 0):
+        return math.inf
     top = float(bound.max())
     return top if math.isfinite(top) else math.inf
 

@@ -138,22 +138,23 @@ def test_given_step_and_horizon_are_used_and_stay_sound(letters):
     assert float(got.bound) >= _sampled_max(p, p.goal, 1.5 * p.tau)
 
 
-@pytest.mark.parametrize("case", ["rhythmic", "sequence", "retimed", "damping", "delayed",
+@pytest.mark.parametrize("case", ["rhythmic", "retimed", "retimed in a sequence", "damping",
                                   "centre", "not a node"])
 def test_unsupported_inputs_get_the_reason(letters, case):
     A, B = letters["A"], letters["B"]
     node, want, kw = None, None, {}
     if case == "rhythmic":
         node, want = load_primitive(LIB / "circle.json"), "rhythmic"
-    elif case == "sequence":
-        node = dmp.sequence([A, B], [0.0, 1.0], [[0, 0, 1, 1.2], [1, 1.2, np.inf, np.inf]])
-        want = "sequence"
     elif case == "retimed":
         node, want = dmp.parallel([A, B.modulate(time_scale=2.0)], [0.5, 0.5]), "re-timed"
+    elif case == "retimed in a sequence":
+        # as the chart node of tests/orientation's two-tilt sequence (its first leaf is
+        # re-learned at tau 3.6 against 3.0): a re-timed leaf in a sequence
+        node = dmp.sequence([A.modulate(time_scale=1.2), B], [0.0, 1.0],
+                            [[0, 0, 1, 1.5], [1, 1.5, np.inf, np.inf]])
+        want = "re-timed"
     elif case == "damping":
         node, want = dataclasses.replace(A, beta_z=20.0), "critically damped"
-    elif case == "delayed":
-        node, want = dmp.Modulated(A, t_offset=0.3), "delayed start"
     elif case == "centre":
         node, want, kw = A, "centre", {"centre": [1.0, 2.0, 3.0]}
     else:
@@ -162,6 +163,48 @@ def test_unsupported_inputs_get_the_reason(letters, case):
     assert got.bound is None and not got
     assert want in got.reason
     assert got.to_json() == {"bound": None, "reason": got.reason}
+
+
+def _check_tight(node, t_end, centre=None):
+    """The bound holds against the RK4 rollout at 1e-4 s on [0, t_end] and is within TIGHT
+    of it; returns (result, bound / sampled max)."""
+    got = position_bound(node, centre)
+    assert got.bound is not None, got.reason
+    c = plan_goal(node) if centre is None else np.asarray(centre, float)
+    sampled = _sampled_max(node, c, t_end)
+    assert sampled <= float(got.bound) <= TIGHT * sampled
+    return got, float(got.bound) / sampled
+
+
+def test_a_leaf_not_yet_started_at_zero_in_parallel(letters):
+    """A delayed start: B is held at s = 1 until 0.5 s, its initial contribution its start
+    position at rest (the build's x0): measured ratio 1.0053 (A alone delayed by 0.3 s:
+    1.0055)."""
+    node = dmp.parallel([letters["A"].modulate(scale=0.5),
+                         dmp.Modulated(letters["B"], rotation=0.4, t_offset=0.5)], [0.7, 0.6])
+    got, _ = _check_tight(node, 0.5 + 1.5)
+    assert any("delayed" in c for c in got.checks)
+
+
+def test_a_sequence_with_a_hard_switch_and_a_smooth_blend(letters):
+    """A until 1 s, blended into B (started at 1 s) on [1, 1.2]: measured ratio 1.0046."""
+    A, B = letters["A"], letters["B"]
+    node = dmp.sequence([A, B], [0.0, 1.0], [[0, 0, 1, 1.2], [1, 1.2, np.inf, np.inf]])
+    got, _ = _check_tight(node, 1.0 + 1.5)
+    assert got.horizon >= 1.2  # the tail starts after the last finite edge
+    assert any("windows" in c for c in got.checks)
+
+
+def test_nested_groups_with_offsets_and_time_offsets(letters):
+    """A parallel of a sequence (itself offset and delayed) and a leaf, offset as a whole:
+    group offsets are windowed constant inputs; about its start: measured ratio 1.0032."""
+    A, B, L = letters["A"], letters["B"], letters["L"]
+    inner = dmp.sequence([A.modulate(scale=0.8), B], [0.0, 0.6],
+                         [[0, 0.1, 0.6, 0.9], [0.6, 0.9, np.inf, np.inf]])
+    inner = dataclasses.replace(inner.modulate(offset=[1.0, -0.5]), t_offset=0.2)
+    node = dmp.parallel([inner, L.modulate(rotation=-0.3)], [0.6, 0.5]).modulate(
+        offset=[-2.0, 3.0])
+    _check_tight(node, 0.8 + 1.5, centre=build(node).x0[:2])
 
 
 def test_step_map_encloses_the_matrix_exponential():
