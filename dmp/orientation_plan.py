@@ -101,16 +101,19 @@ def relearned_in_chart(node: OrientationNode, centre: np.ndarray) -> Orientation
     """The node's movement learned again in the chart at `centre` from its own certified
     rollout (modulation included: the result is unmodulated at time scale 1).
 
-    A discrete leaf is sampled over 1.2 of its duration, to rest at its goal; a rhythmic
-    one over one period after its start-up transient, so that the samples are its
-    periodic motion, starting at its starting phase.
+    A discrete leaf is sampled over its duration (its goal: where it is then); a
+    rhythmic one over one period after its start-up transient, so that the samples are its
+    periodic motion, starting at its starting phase. Either keeps its tau.
     """
     p = node.primitive.chart
     tau = p.tau * node.time_scale
     dt = min(1e-3, tau / 500)
     if p.kind == "discrete":
-        t_end = 1.2 * tau
-        traj = rollout_orientation(node, dt=dt, t_end=t_end)
+        # exactly its own duration, so the re-learned leaf keeps its tau (no re-timing in
+        # the plan); its goal is then where the leaf is at tau (its goal to the fit error;
+        # setting the exact goal there would put a kink into the samples' derivatives)
+        dt = tau / math.ceil(tau / dt)
+        traj = rollout_orientation(node, dt=dt, t_end=tau)
         t, sl = traj.t, slice(None)
     else:
         period = 2 * math.pi * tau
@@ -133,3 +136,4 @@ def relearned_in_chart(node: OrientationNode, centre: np.ndarray) -> Orientation
     except InputError as err:
         raise InputError(err.source, err.field, f"{err.expected} (a plan's leaves must all "
                          "lie within pi of its centre)") from None
+

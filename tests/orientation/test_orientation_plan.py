@@ -83,7 +83,11 @@ def test_a_sequence_of_two_tilts_to_different_goals_blends_continuously(tilt):
     plan = orientation_sequence([first, second], [0.0, 3.0],
                                 [[0, 0, 3.0, 3.5], [3.0, 3.5, math.inf, math.inf]])
     assert plan.relearned == ("tilt",)  # the first is written in the second's chart
+    cert = certify_orientation(plan)
+    assert cert.certified, cert.reason
     tr = rollout_orientation(plan, dt=1e-3, t_end=8.0)
+    rho = cert.region["so3"]["geodesic_radius"]
+    assert np.linalg.norm(tr.v, axis=1).max() <= rho <= 1.05 * np.linalg.norm(tr.v, axis=1).max()
     steps = _angle(tr.q[1:], tr.q[:-1])
     # no jump anywhere, window edges included: each 1 ms step turns by at most a few mrad
     assert steps.max() < 5e-3
