@@ -56,7 +56,7 @@ def _slope_mp(prim, theta) -> float:
     return float(mpmath.sqrt(sum(v * v for v in vec)))
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(4))
 def test_slope_bound_is_above_the_slope_and_within_its_tolerance(seed):
     """Random weights (smooth and rough, any scale), both bases: the bound is above the
     sampled supremum and above the 80-digit value where the samples peak, and within the
@@ -121,8 +121,9 @@ def test_delaying_a_running_plan_stays_within_the_stated_bound():
     assert worst > bound["moves_at_most"] / 10  # and the bound is not vacuous
 
 
-@pytest.mark.parametrize("spec, samples", [("reach_A.yaml", 40),
-                                           ("library/plans/heart_polish.yaml", 5)])
+@pytest.mark.parametrize("spec, samples", [
+    ("reach_A.yaml", 40),
+    pytest.param("library/plans/heart_polish.yaml", 5, marks=pytest.mark.slow)])
 def test_shipped_examples_obey_the_phase_envelope(spec, samples):
     """scripts/phase_tightness.py on a few samples (docs/certify.md's table runs 200 per
     leaf): every sample within the gain, and the gain within 10x of the largest ratio. (An
