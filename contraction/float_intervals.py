@@ -84,14 +84,7 @@ def exp_upper(x) -> np.ndarray:
     e^x <= (1 / T4(u))^(2^m), within a relative 1e-4 of e^x on [-700, 0].
     """
     x = np.maximum(np.minimum(np.asarray(x, float), 0.0), -700.0)
-    mag = -x
-    m = np.zeros(x.shape, dtype=int)
-    big = mag > 1.0 / 16
-    m[big] = np.ceil(np.log2(mag[big] * 16.0)).astype(int)
-    # an exact power-of-two scaling (no underflow in this range), checked, not assumed
-    u = np.ldexp(mag, -m)
-    m = np.where(u > 1.0 / 16, m + 1, m)
-    u = np.ldexp(mag, -m)
+    m, u = _halvings(-x)
     # T4(u) from below: every term is >= 0, each operation rounded down
     u2 = down(u * u)
     u3 = down(u2 * u)
@@ -134,13 +127,7 @@ def exp_lower(x) -> np.ndarray:
     """
     x = np.minimum(np.asarray(x, float), 0.0)
     dead = x < -700.0
-    mag = -np.maximum(x, -700.0)
-    m = np.zeros(x.shape, dtype=int)
-    big = mag > 1.0 / 16
-    m[big] = np.ceil(np.log2(mag[big] * 16.0)).astype(int)
-    u = np.ldexp(mag, -m)
-    m = np.where(u > 1.0 / 16, m + 1, m)
-    u = np.ldexp(mag, -m)
+    m, u = _halvings(-np.maximum(x, -700.0))
     # positive terms rounded down, negative ones bounded from above and subtracted
     u2_lo, u2_hi = down(u * u), up(u * u)
     u3_hi = up(u2_hi * u)
@@ -155,3 +142,15 @@ def exp_lower(x) -> np.ndarray:
         more = m > step
         b = np.where(more, down(b * b), b)
     return np.where(dead, 0.0, b)
+
+
+def _halvings(mag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(m, u) with ``u = mag / 2^m <= 1/16`` exactly, for 0 <= mag <= 700: the argument
+    reduction of `exp_upper` and `exp_lower` (their bounds are squared back m times)."""
+    m = np.zeros(mag.shape, dtype=int)
+    big = mag > 1.0 / 16
+    m[big] = np.ceil(np.log2(mag[big] * 16.0)).astype(int)
+    # an exact power-of-two scaling (no underflow in this range), checked, not assumed
+    u = np.ldexp(mag, -m)
+    m = np.where(u > 1.0 / 16, m + 1, m)
+    return m, np.ldexp(mag, -m)

@@ -199,8 +199,9 @@ def rhythmic_phase_certificate(gamma: float, label: str, annulus=(0.8, 1.5)) -> 
 
 @lru_cache(maxsize=256)
 def _coupling(prim_hash: str, weights_key: bytes, shape, alpha_s, cells) -> Fraction:
-    key = (f"{prim_hash}|discrete|{alpha_s!r}|{cells}|"
-           f"{cache.code_version('dmp.coupling', 'dmp.basis', 'contraction.exact')}")
+    code = cache.code_version("dmp.coupling", "dmp.basis", "contraction.exact",
+                              "contraction.float_intervals")
+    key = f"{prim_hash}|discrete|{alpha_s!r}|{cells}|{code}"
     hit = cache.get("coupling", key)
     if hit is not None:
         return Fraction(hit)

@@ -243,8 +243,9 @@ def forcing_slope(p) -> Fraction:
 def _slope(prim_hash, kind, weights_key, shape, alpha_s) -> Fraction:
     from dmp.slope_bound import forcing_slope_bound
 
-    key = (f"{prim_hash}|{kind}|{alpha_s!r}|"
-           f"{cache.code_version('dmp.slope_bound', 'dmp.coupling', 'dmp.basis')}")
+    code = cache.code_version("dmp.slope_bound", "dmp.coupling", "dmp.basis",
+                              "contraction.float_intervals")
+    key = f"{prim_hash}|{kind}|{alpha_s!r}|{code}"
     hit = cache.get("slope", key)
     if hit is not None:
         try:
