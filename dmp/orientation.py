@@ -48,6 +48,8 @@ FORMAT_VERSION = 1
 #: Demos and certified regions must keep this far from the cut locus (rad): the chart's
 #: derivatives grow without bound as ||v|| -> pi.
 CUT_MARGIN = 1e-3
+#: Largest turn between two consecutive demo samples (rad).
+MAX_TURN = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,9 +208,17 @@ def learn_orientation(t, q, kind: str = "discrete", centre=None, *, p=None, name
     if far >= math.pi - CUT_MARGIN:
         raise InputError(source, "q", f"expected every orientation within pi - {CUT_MARGIN:g} "
                          f"rad of the centre (the chart's cut locus), got {far:.6g} rad")
-    # the principal Log jumps where the motion crosses the cut locus between two samples
-    # (a step of the chart far longer than the turn itself): never learn that jump
+    # Between two samples the motion is taken as the short turn joining them; only when
+    # that turn is small does the chart tell a crossing of the cut locus: both samples are
+    # then within the turn of angle pi, on opposite sides, and the principal Log jumps by
+    # nearly 2 pi, far more than twice the turn. A coarser demo does not say which way it
+    # went (a turn of 2 pi / 3 per sample can hide a crossing): refused.
     turn = qt.angle(qt.multiply(q[1:], qt.conjugate(q[:-1])))
+    if turn.max(initial=0.0) > MAX_TURN:
+        k = int(np.argmax(turn))
+        raise InputError(source, "q", f"expected consecutive samples within {MAX_TURN:g} rad "
+                         f"of each other (a demo fine enough to follow the rotation), got "
+                         f"{turn[k]:.6g} rad between samples {k} and {k + 1}")
     jump = np.linalg.norm(np.diff(v, axis=0), axis=1) > 2.0 * turn + 1e-9
     if jump.any():
         k = int(np.argmax(jump))

@@ -29,6 +29,7 @@ from fractions import Fraction
 import numpy as np
 
 from contraction.certificate import CERTIFIED, NOT_CERTIFIED, Certificate
+from contraction.errors import BeyondRange
 from contraction.exact import float_above, sqrt_up
 from dmp.compose import build
 from dmp.coupling import rotation_norm_bound
@@ -45,6 +46,13 @@ def invariance_bound(node) -> tuple[Fraction | None, str]:
     from dmp.invariance import position_bound
 
     node = as_orientation_node(node, "invariance_bound")
+    try:
+        return _invariance_bound(node, position_bound)
+    except BeyondRange as err:
+        return None, f"a bound of the proof is out of range: {err}"
+
+
+def _invariance_bound(node, position_bound):
     tight = position_bound(orientation_part(node), centre=np.zeros(3))
     if tight.bound is not None:  # within ~0.5 %: the kernel bound is never below it by much
         return Fraction(float_above(tight.bound)), (

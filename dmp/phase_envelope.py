@@ -43,6 +43,7 @@ from functools import lru_cache
 import numpy as np
 from flint import arb
 
+from contraction.errors import BeyondRange
 from contraction.exact import float_above
 from dmp import cache
 from dmp.combine import Modulated, Parallel, Sequence, as_node
@@ -159,8 +160,11 @@ def phase_envelope(node) -> PhaseEnvelope:
     for (label, leaf, _sl, _start), (leaf2, w) in zip(dsys.leaves, factors, strict=True):
         assert leaf2 is leaf or leaf2.primitive is leaf.primitive, label
         p = leaf.primitive
-        slope = (Fraction(abs(float(leaf.scale))) * rotation_norm_bound(leaf.rotation) *
-                 forcing_slope(p))
+        try:
+            slope = (Fraction(abs(float(leaf.scale))) * rotation_norm_bound(leaf.rotation) *
+                     forcing_slope(p))
+        except BeyondRange as err:
+            return PhaseEnvelope(reason=f"leaf {label}: {err}")
         rate = structure.discrete_rates[label] if p.kind == "discrete" else Fraction(0)
         clock = 1.0 / (p.tau * leaf.time_scale)
         if label in dsys.retimed:

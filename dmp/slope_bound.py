@@ -54,6 +54,11 @@ from dmp.coupling import _pair_norms_upper, gaussian_cells
 #: is not yet within `SLOPE_TOLERANCE` of the largest midpoint value, and how often.
 START_CELLS, SPLIT, MAX_LEVELS = 256, 4, 10
 SLOPE_TOLERANCE = 2e-2
+#: At most this many cell evaluations in all: where the Taylor form's third-derivative
+#: bound stays huge (Gaussian widths spanning many orders of magnitude, alpha_s large
+#: against n_basis) splitting would not end; the cells left are then taken as they are,
+#: and a discrete slope is capped by the triangle-inequality bound (both rigorous).
+MAX_CELL_EVALUATIONS = 100_000
 #: The rhythmic phase is covered on [0, PERIOD_COVER] >= 2 pi (everything is 2 pi-periodic).
 PERIOD_COVER = 6.2832
 
@@ -82,19 +87,24 @@ def forcing_slope_bound(kind: str, weights: np.ndarray, alpha_s: float = 1.0) ->
     end = 1.0 if kind == "discrete" else PERIOD_COVER
     edges = np.linspace(0.0, end, START_CELLS + 1)
     lo, hi = edges[:-1], edges[1:]
-    best, target = 0.0, 0.0
+    best, target, spent = 0.0, 0.0, 0
     for level in range(MAX_LEVELS + 1):
         bound, at_mid = _cell_bounds(kind, w, alpha_s, lo, hi)
-        if not np.all(np.isfinite(bound)):
-            raise BeyondRange("the forcing slope bound is beyond the float range")
+        spent += len(lo)
         target = max(target, float(at_mid.max()))
         split = bound > target * (1.0 + SLOPE_TOLERANCE)
-        if level == MAX_LEVELS:
+        if level == MAX_LEVELS or spent + SPLIT * int(split.sum()) > MAX_CELL_EVALUATIONS:
             split[:] = False
         best = max(best, float(bound[~split].max(initial=0.0)))
         if not split.any():
             break
         lo, hi = _split(lo[split], hi[split])
+    if kind == "discrete":
+        from dmp.coupling import discrete_coupling_bound
+
+        best = min(best, float(discrete_coupling_bound(w, alpha_s)))
+    if not math.isfinite(best):
+        raise BeyondRange("the forcing slope bound is beyond the float range")
     return Fraction(math.nextafter(best, math.inf))
 
 
