@@ -7,6 +7,7 @@ number of significant bits: they are exact in both `fractions.Fraction` and
 
 from __future__ import annotations
 
+import decimal
 import math
 from fractions import Fraction
 
@@ -54,6 +55,26 @@ def float_below(q: Fraction) -> float:
     """The largest float <= q (q a rational of float range)."""
     f = float(q)
     return math.nextafter(f, -math.inf) if Fraction(f) > q else f
+
+
+def decimal_above(x, digits: int = 3) -> str:
+    """x written with `digits` significant decimal digits, rounded up (a bound printed
+    must still be a bound): ``decimal_above(12.449) == "12.5"``."""
+    return _decimal(x, digits, decimal.ROUND_CEILING)
+
+
+def decimal_below(x, digits: int = 3) -> str:
+    """x written with `digits` significant decimal digits, rounded down (for a proven rate
+    or any lower bound)."""
+    return _decimal(x, digits, decimal.ROUND_FLOOR)
+
+
+def _decimal(x, digits, rounding) -> str:
+    q = Fraction(x)
+    wide = decimal.Context(prec=60, rounding=rounding)  # directed: keeps the side
+    d = wide.divide(decimal.Decimal(q.numerator), decimal.Decimal(q.denominator))
+    d = decimal.Context(prec=digits, rounding=rounding).plus(d)
+    return format(d.normalize(), "f") if abs(d.adjusted()) < 6 else format(d, "g")
 
 
 def dyadic_above(q: Fraction, bits: int = 24) -> Fraction:

@@ -47,7 +47,7 @@ from fractions import Fraction
 from flint import arb
 
 from contraction.as_written import exact_jacobian
-from contraction.exact import float_above
+from contraction.exact import decimal_above, decimal_below, float_above
 from dmp.structure import transformation_1d
 
 #: The rates of the trade-off, as fractions of the decay rate l.
@@ -100,12 +100,13 @@ class PushEnvelope:
             return (f"no push envelope: RK4 at dt = {self.dt:g} s is not proven to damp a push "
                     "(take a smaller step)")
         rate, gain = self.headline()
-        rec = ", ".join(f"to {float(f):.0%} of its size after {t:.3g} s"
+        # every printed bound rounded to its safe side: gains, tau and times up, rates down
+        rec = ", ".join(f"to {float(f):.0%} of its size after {decimal_above(t)} s"
                         for f, t in self.recovery.items())
         at = "" if self.dt is None else f" (and so does its RK4 rollout at dt = {self.dt:g} s)"
-        return (f"a push (dy, dyd) stays within {float_above(gain):.3g} exp(-{float(rate):.4g} t) "
-                f"(|dy| + {float(self.tau):.3g} |dyd|) of the plan{at}; a position push "
-                f"shrinks {rec}, whatever its size and direction")
+        return (f"a push (dy, dyd) stays within {decimal_above(gain)} exp(-"
+                f"{decimal_below(rate, 4)} t) (|dy| + {decimal_above(self.tau)} |dyd|) of the "
+                f"plan{at}; a position push shrinks {rec}, whatever its size and direction")
 
 
 def push_envelope(alpha_z: float, beta_z: float, tau: float, transformation=None,

@@ -44,7 +44,7 @@ import numpy as np
 from flint import arb
 
 from contraction.errors import BeyondRange
-from contraction.exact import float_above
+from contraction.exact import decimal_above, decimal_below, float_above
 from dmp import cache
 from dmp.combine import Modulated, Parallel, Sequence, as_node
 from dmp.compose import build
@@ -124,19 +124,14 @@ class PhaseEnvelope:
         b = self._delay_bounds(DELAY_S)
         if "discrete" in b:
             parts.append(f"delaying the discrete phases by {DELAY_S:g} s moves the position by at "
-                         f"most {_up(b['discrete']['moves_at_most'])}, shrinking like "
-                         f"exp(-{b['discrete']['rate']:.4g} t)")
+                         f"most {decimal_above(b['discrete']['moves_at_most'])}, shrinking "
+                         f"like exp(-{decimal_below(b['discrete']['rate'], 4)} t)")
         if "rhythmic" in b:
             parts.append(f"delaying the oscillators by {DELAY_S:g} s shifts it by at most "
-                         f"{_up(b['rhythmic']['moves_at_most'])} for as long as they run (a "
+                         f"{decimal_above(b['rhythmic']['moves_at_most'])} for as long as they "
+                         "run (a "
                          "clock keeps its shift; a change of their radius moves nothing)")
         return "; ".join(parts)
-
-
-def _up(x: float) -> str:
-    """x printed with 3 digits, rounded up (a bound must not shrink when printed)."""
-    s = f"{x:.3g}"
-    return s if float(s) >= x else f"{math.nextafter(float(s), math.inf) * (1 + 1e-3):.3g}"
 
 
 def phase_envelope(node) -> PhaseEnvelope:
@@ -158,7 +153,8 @@ def phase_envelope(node) -> PhaseEnvelope:
     factors = list(_leaf_factors(node, Fraction(1)))
     out = []
     for (label, leaf, _sl, _start), (leaf2, w) in zip(dsys.leaves, factors, strict=True):
-        assert leaf2 is leaf or leaf2.primitive is leaf.primitive, label
+        if not (leaf2 is leaf or leaf2.primitive is leaf.primitive):  # never: one order
+            return PhaseEnvelope(reason=f"leaf {label}: the tree and the built system disagree")
         p = leaf.primitive
         try:
             slope = (Fraction(abs(float(leaf.scale))) * rotation_norm_bound(leaf.rotation) *
