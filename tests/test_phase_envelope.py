@@ -76,7 +76,8 @@ def test_slope_bound_is_above_the_slope_and_within_its_tolerance(seed):
     assert bound <= sup * (1 + SLOPE_TOLERANCE) * 1.001
 
 
-@pytest.mark.parametrize("name", ["A", "B", "L", "circle", "heart"])
+@pytest.mark.parametrize("name", ["A", "B", "L", pytest.param("circle", marks=pytest.mark.slow),
+                                  "heart"])
 def test_slope_bound_is_far_below_the_certificates_coupling_bound(name):
     """The shipped primitives: within 2% of the sampled slope, where the triangle-inequality
     coupling bound of the certificates is 7.7-9.9 times it."""

@@ -108,6 +108,7 @@ def test_centre_at_the_start_bounds_the_tail():
     assert float(got.bound) <= TIGHT * sampled
 
 
+@pytest.mark.slow
 def test_a_huge_weight_gets_a_larger_sound_bound(letters):
     """One weight multiplied by 1000 (a tampered file): the slope bound grows with it, the
     step shrinks, and the bound still holds (at a looser tolerance, for speed: measured
@@ -176,6 +177,7 @@ def _check_tight(node, t_end, centre=None):
     return got, float(got.bound) / sampled
 
 
+@pytest.mark.slow
 def test_a_leaf_not_yet_started_at_zero_in_parallel(letters):
     """A delayed start: B is held at s = 1 until 0.5 s, its initial contribution its start
     position at rest (the build's x0): measured ratio 1.0053 (A alone delayed by 0.3 s:
@@ -195,6 +197,7 @@ def test_a_sequence_with_a_hard_switch_and_a_smooth_blend(letters):
     assert any("windows" in c for c in got.checks)
 
 
+@pytest.mark.slow
 def test_nested_groups_with_offsets_and_time_offsets(letters):
     """A parallel of a sequence (itself offset and delayed) and a leaf, offset as a whole:
     group offsets are windowed constant inputs; about its start: measured ratio 1.0032."""

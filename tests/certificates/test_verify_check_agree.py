@@ -61,6 +61,7 @@ def text(q: Fraction) -> str:
     return ("-" if q < 0 else "") + (s[:-k] + "." + s[-k:] if k else s)
 
 
+@pytest.mark.slow
 @settings(max_examples=6, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(a=diag, b=decimals, c=decimals, d=diag, m12=st.integers(-9, 9))

@@ -53,3 +53,19 @@ def test_positive_semidefinite_decides_exactly():
         a[0, 0] -= 1
         if np.linalg.eigvalsh(a).min() < -1e-9:
             assert not psd([[F(int(v)) for v in r] for r in a])
+
+
+def test_printed_bounds_round_to_their_safe_side():
+    """A bound printed with 3 digits must still be a bound: up for gains and times, down for
+    rates (':.3g' printed 12.449 as 12.4)."""
+    from decimal import Decimal
+    from fractions import Fraction
+
+    from contraction.exact import decimal_above, decimal_below
+
+    assert decimal_above(12.449) == "12.5" and decimal_below(12.449) == "12.4"
+    assert decimal_above(Fraction(75, 2), 4) == "37.5" and decimal_above(2) == "2"
+    rng = __import__("numpy").random.default_rng(2)
+    for x in list(10.0 ** rng.uniform(-12, 12, 300)) + [Fraction(1, 3), Fraction(-7, 9)]:
+        q = Fraction(x)
+        assert Fraction(Decimal(decimal_above(x))) >= q >= Fraction(Decimal(decimal_below(x)))

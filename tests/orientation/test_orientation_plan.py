@@ -97,6 +97,7 @@ def test_a_sequence_of_two_tilts_to_different_goals_blends_continuously(tilt):
     assert _angle(tr.q[:2900], own.q[:2900]).max() < 1e-3
 
 
+@pytest.mark.slow
 def test_a_relearned_leaf_reproduces_the_leaf_in_the_new_chart(tilt, wrist):
     c = qt.exp(np.array([0.0, 0.4, 0.3]))
     for node, t_end in ((tilt.modulate(rotation=qt.to_matrix(qt.exp([0.2, 0, 0]))), 3.6),
