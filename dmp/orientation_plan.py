@@ -29,6 +29,7 @@ from dmp.combine import parallel, sequence
 from dmp.orientation import (
     OrientationNode,
     OrientationPrimitive,
+    _unit,
     as_orientation_node,
     learn_orientation,
     rollout_orientation,
@@ -86,7 +87,7 @@ def _in_one_chart(nodes, centre, where):
     n_pos = {nd.n_position for nd in nodes}
     if len(n_pos) != 1:
         raise ValueError(f"{where}: expected only orientation or only pose nodes")
-    c = nodes[-1].centre if centre is None else qt.exp(qt.log(np.asarray(centre, float)))
+    c = nodes[-1].centre if centre is None else _unit(centre, where, "centre")
     leaves, again = [], []
     for nd in nodes:
         if qt.angle(qt.multiply(nd.centre, qt.conjugate(c))) <= SAME_CENTRE:

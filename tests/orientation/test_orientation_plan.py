@@ -120,6 +120,8 @@ def test_plans_refuse_mixed_kinds_and_far_centres(tilt, demo):
     far = qt.multiply(qt.exp(-math.pi * v0 / np.linalg.norm(v0)), tilt.centre)
     with pytest.raises(InputError, match="within pi"):
         orientation_parallel([tilt, tilt], [0.5, 0.5], centre=far)
+    with pytest.raises(InputError, match="unit quaternion"):
+        orientation_parallel([tilt, tilt], [0.5, 0.5], centre=[2.0, 0, 0, np.nan])
 
 
 def test_demos_crossing_the_cut_locus_between_samples_are_refused():
