@@ -34,6 +34,7 @@ from contraction.exact import float_above, sqrt_up
 from dmp.compose import build
 from dmp.coupling import rotation_norm_bound
 from dmp.orientation import CUT_MARGIN, as_orientation_node
+from dmp.phase_envelope import _critically_damped, _leaf_factors, _position_gain
 from dmp.structure import structure_checks
 
 METHOD = "orientation:log_chart"
@@ -95,7 +96,6 @@ def kernel_bound(node) -> tuple[Fraction | None, str]:
     """(B, how) from the kernel argument of the module docstring, or (None, why not)."""
     from dmp.combine import Modulated, as_node
     from dmp.envelope import push_envelope
-    from dmp.phase_envelope import _critically_damped, _leaf_factors
 
     node = as_orientation_node(node, "kernel_bound")
     chart = as_node(node.chart_node(), "kernel_bound")
@@ -115,7 +115,7 @@ def kernel_bound(node) -> tuple[Fraction | None, str]:
         goal = np.asarray(chart.map_position(chart.primitive.goal), float)[o]
         u_sup, _ = _leaf_input(chart, o, n)
         start = _norm_above(x0[:n][o] - goal) + _norm_above(x0[n:2 * n][o])
-        bound = _norm_above(goal) + g0 * start + u_sup * _kernel(shared)
+        bound = _norm_above(goal) + g0 * start + u_sup * _position_gain(shared, Fraction(0))
     else:
         u_sup = Fraction(0)
         for (label, leaf, _sl, _s), (_leaf, w) in zip(dsys.leaves, leaves, strict=True):
@@ -129,17 +129,11 @@ def kernel_bound(node) -> tuple[Fraction | None, str]:
                 part = _leaf_input(leaf, o, n)[1]
             u_sup += w * part
         start = _norm_above(x0[:n][o]) + _norm_above(x0[n:2 * n][o])
-        bound = g0 * start + u_sup * _kernel(shared)
+        bound = g0 * start + u_sup * _position_gain(shared, Fraction(0))
     return Fraction(float_above(bound)), (
         f"||v(t)|| <= {float_above(bound):.6g} rad for all t >= 0: the push envelope's rate-0 "
         f"gain {float(g0):.6g} on the start, plus sup ||u|| times the integral of the positive "
         "kernel of the critically damped system (sup ||F|| proven on cells)")
-
-
-def _kernel(system) -> Fraction:
-    """``int_0^inf a^2 t e^{-l t} dt = a^2 / l^2``: the position's gain to a bounded input."""
-    a, lam = system
-    return a * a / (lam * lam)
 
 
 #: Padding of the goal term ``fl(alpha_z beta_z g)``: the graph holds it rounded (twice).
@@ -179,7 +173,7 @@ def _retimed_input(leaf, o, n, own, retimed, x0) -> Fraction:
     ``|phi_22| <= 1``."""
     from flint import arb
 
-    from dmp.envelope import push_envelope
+    from dmp.envelope import _upper, push_envelope
 
     sl, tau_l, coef = retimed
     c_p, c_y, c_z = (abs(Fraction(float(c))) for c in coef)
@@ -190,9 +184,9 @@ def _retimed_input(leaf, o, n, own, retimed, x0) -> Fraction:
     z0 = x0[sl][n:2 * n][o]
     goal_free = _norm_above(y0) + _norm_above(z0)
     g0 = push_envelope(p.alpha_z, p.beta_z, tau_l).pairs[0][1]
-    y_bound = g0 * goal_free + u * a * a / (lam * lam)
-    b = Fraction(float(p.alpha_z * p.beta_z)) * a  # an upper bound of the graph's b = K / tau
-    inv_e = Fraction(float((1 / arb(1).exp()).mid() + (1 / arb(1).exp()).rad()) * 1.000001)
+    y_bound = g0 * goal_free + u * _position_gain(own, Fraction(0))
+    b = lam * lam / a  # the graph's exact b: critical damping, c^2 = 4 a b with l = c / 2
+    inv_e = _upper(1 / arb(1).exp())
     z_bound = b * inv_e / lam * _norm_above(y0) + _norm_above(z0) + u * 2 * a * inv_e / lam
     return c_p * u + c_y * y_bound + c_z * z_bound
 

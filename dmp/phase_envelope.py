@@ -49,6 +49,7 @@ from dmp import cache
 from dmp.combine import Modulated, Parallel, Sequence, as_node
 from dmp.compose import build
 from dmp.coupling import rotation_norm_bound
+from dmp.envelope import _q, _upper
 from dmp.structure import structure_checks
 
 #: The delay the text states the envelope for, in seconds.
@@ -227,7 +228,8 @@ def _retimed_input(own, rate: Fraction, coef) -> Fraction | None:
     m = lam - rate
     y_gain = a * a / (m * m)
     # I(l, m) = 2 l e^{-m/l}/m^2 + 1/m - l/m^2, in arb, rounded up
-    i = 2 * _arb(lam) * (-_arb(m / lam)).exp() / _arb(m * m) + 1 / _arb(m) - _arb(lam / (m * m))
+    i = (2 * arb(_q(lam)) * (-arb(_q(m / lam))).exp() / arb(_q(m * m)) + 1 / arb(_q(m))
+         - arb(_q(lam / (m * m))))
     z_gain = a * _upper(i)
     c_p, c_y, c_z = (abs(Fraction(float(c))) for c in coef)
     return c_p + c_y * y_gain + c_z * z_gain
@@ -255,15 +257,6 @@ def _slope(prim_hash, kind, weights_key, shape, alpha_s) -> Fraction:
     b = forcing_slope_bound(kind, np.frombuffer(weights_key).reshape(shape), alpha_s)
     cache.put("slope", key, f"{b.numerator}/{b.denominator}")
     return b
-
-
-def _arb(x: Fraction) -> arb:
-    x = Fraction(x)
-    return arb(x.numerator) / arb(x.denominator)
-
-
-def _upper(x: arb) -> Fraction:
-    return Fraction(math.nextafter(float(x.mid() + x.rad()), math.inf))
 
 
 def _rational_above(x: Fraction) -> Fraction:
