@@ -63,14 +63,35 @@ def primitive_binding(prim, source: dict) -> dict:
     return {"content": prim.content_hash()}
 
 
+def orientation_primitive_binding(prim, source: dict) -> dict:
+    """An orientation or pose primitive: its demo file's bytes and the learning parameters
+    (the chart coordinates are computed floats), or a primitive file's content."""
+    if "demo" in source:
+        c = prim.chart
+        return {"demo_sha256": source["demo_sha256"], "kind": c.kind,
+                "n_position": prim.n_position, "centre": source.get("centre"),
+                "params": {"alpha_z": c.alpha_z, "beta_z": c.beta_z, "alpha_s": c.alpha_s,
+                           "gamma": c.gamma, "n_basis": c.n_basis,
+                           "period": source.get("period")}}
+    return {"content": prim.content_hash()}
+
+
 def dmp_binding(spec, options) -> dict:
     opts = asdict(options)
     opts = {k: (str(v) if not isinstance(v, int | float | tuple | list) else v)
             for k, v in opts.items()}
+    opts = json.loads(json.dumps(opts, default=str))
+    info = getattr(spec, "orientation", None)
+    if info is not None:  # the plan as the spec states it: re-learned leaves are derived
+        prims = {name: orientation_primitive_binding(p, spec.sources.get(name, {}))
+                 for name, p in sorted(spec.primitives.items())}
+        rest = {k: w for k, w in info.binding.items() if k != "plan"}
+        return {"kind": "dmp", "plan": info.binding["plan"], "orientation": rest,
+                "primitives": prims, "options": opts}
     prims = {name: primitive_binding(p, spec.sources.get(name, {}))
              for name, p in sorted(spec.primitives.items())}
     return {"kind": "dmp", "plan": plan_binding(spec.plan), "primitives": prims,
-            "options": json.loads(json.dumps(opts, default=str))}
+            "options": opts}
 
 
 def general_binding(problem) -> dict:

@@ -200,17 +200,73 @@ def _check_dmp(doc, spec_path: Path, v: Verdict) -> None:
         v.reasons.append("changed since certification: " + ", ".join(changed) +
                          (f" (primitives {sorted(prims)})" if prims else ""))
         return
-    dsys = build(spec.plan)
+    plan, stored = spec.plan, doc
+    if spec.orientation is not None:  # the ball first (cheap to refuse), then the chart
+        stored = _check_so3(doc, spec, v)
+        plan = spec.plan.chart_node()
+    dsys = build(plan)
     _note_system_hash(doc, dsys.system, v)
     st = structure_checks(dsys)
     if isinstance(st, str):
         raise _Invalid(f"structure: {st}")
     v.checks += st.checks
-    tau = transformation_tau(spec.plan)
+    tau = transformation_tau(plan)
     ctx = _DMPContext(dsys, tau, opts, v, st)
-    ctx.node(spec.plan, doc)
+    ctx.node(plan, stored)
     v.checks.append(f"{ctx.n_nodes} composition node(s) and {ctx.n_oscillators} oscillator "
                     "radius rate(s) re-proven exactly")
+
+
+def _check_so3(doc, spec, v: Verdict) -> dict:
+    """An orientation certificate (issue #16): its ball re-proven, its claims the chart's.
+
+    The root says: the chart certificate (its one child, re-proven as any DMP tree by the
+    caller) holds on the geodesic ball of the stated radius around the plan's centre,
+    because the radius is below the cut locus and the motion provably stays within it.
+    Returns the chart certificate.
+    """
+    import math
+
+    from dmp.orientation import CUT_MARGIN
+    from dmp.orientation_certify import METHOD, invariance_bound
+
+    info = spec.orientation
+    kids = doc.get("children") or []
+    if doc.get("method") != METHOD or len(kids) != 1 or not isinstance(kids[0], dict):
+        raise _Invalid(f"an orientation spec needs a {METHOD} certificate with one child (the "
+                       "chart's)")
+    chart = kids[0]
+    region = doc.get("region")
+    so3 = region.get("so3") if isinstance(region, dict) else None
+    if not isinstance(so3, dict) or set(so3) != {"centre", "geodesic_radius"}:
+        raise _Invalid("region.so3 must hold exactly the centre and the geodesic radius")
+    if so3["centre"] != [float(x) for x in info.centre]:
+        raise _Invalid("region.so3.centre is not the plan's chart centre")
+    rho = so3["geodesic_radius"]
+    if isinstance(rho, bool) or not isinstance(rho, int | float) or not 0 < rho < math.pi - \
+            CUT_MARGIN:
+        raise _Invalid(f"geodesic radius {str(rho)[:40]} is not in (0, pi - {CUT_MARGIN:g}): the "
+                       "chart Log is a diffeomorphism only below the cut locus")
+    if info.radius is not None and rho != info.radius:
+        raise _Invalid(f"geodesic radius {rho} is not the spec's region.geodesic_radius "
+                       f"{info.radius}")
+    if {k: w for k, w in region.items() if k != "so3"} != chart.get("region"):
+        raise _Invalid("the orientation certificate's region is not its chart's")
+    for key in ("property", "rate", "metric", "cond"):
+        if doc.get(key) != chart.get(key):
+            raise _Invalid(f"the orientation certificate's {key} is not its chart's")
+    bound, how = invariance_bound(spec.plan)
+    if bound is None:
+        raise _Invalid(f"forward invariance of the ball does not re-prove: {how}")
+    if not bound <= Fraction(rho):
+        raise _Invalid(f"the motion is proven to stay within {float(bound):.9g} rad of the "
+                       f"centre, not within the stated radius {rho}")
+    stored = (doc.get("extra") or {}).get("invariance_bound")
+    if not isinstance(stored, str) or _frac(stored) < bound * (1 - Fraction(1, 10**6)):
+        raise _Invalid("the stored invariance bound is below the re-proven one")
+    v.checks.append(f"geodesic ball of {rho:.6g} rad < pi around the chart centre: the motion "
+                    f"stays within {float(bound):.6g} rad, re-proven ({how.split(':')[0]})")
+    return chart
 
 
 # A pure function of its inputs, recomputed here (never read from the search's cache);

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from fractions import Fraction
 from pathlib import Path
@@ -20,6 +21,7 @@ from certificates.output import (
 from certificates.promise import promise_text, windows_text
 from certificates.selfcheck import independently_checked
 from certificates.spec import cross_check_budget, load_dmp_spec, options_from_spec
+from contraction.exact import decimal_above
 from dmp.certify import certify
 from dmp.combine import Sequence
 from dmp.compose import build
@@ -43,9 +45,13 @@ def tree(cert) -> dict:
 
 
 def summarize(cert, spec, system) -> dict:
+    chart = cert.children[0] if spec.orientation is not None else cert
     region = {"states": list(system.system.names),
               "transformation": "all of R^n (linear)",
-              "phases": [p.region for p in cert.extra.get("phases", [])]}
+              "phases": [p.region for p in chart.extra.get("phases", [])]}
+    if spec.orientation is not None:  # where the chart, and so the claim, means something
+        region["so3"] = dict(cert.region["so3"])
+        region["so3"]["invariance_bound"] = float(Fraction(cert.extra["invariance_bound"]))
     return {"spec": spec.source, "status": cert.status, "property": cert.property,
             "rate": None if cert.rate is None else float(cert.rate),
             "rate_exact": None if cert.rate is None else
@@ -58,9 +64,16 @@ def summarize(cert, spec, system) -> dict:
 def verify_dmp_spec(path: Path, args) -> int:
     spec = load_dmp_spec(path)  # a violated precondition is bad input: exit 2, as rollout
     opts = options_from_spec(path)
+    info = spec.orientation
     with progress_bar(enabled=want_progress()) as progress:
-        cert = certify(spec.plan, opts, progress=progress)
-    system = build(spec.plan) if cert.certified else None
+        if info is not None:  # issue #16: the chart's certificate plus a proven ball
+            from dmp.orientation_certify import certify_orientation
+
+            cert = certify_orientation(spec.plan, info.radius, opts, progress=progress)
+        else:
+            cert = certify(spec.plan, opts, progress=progress)
+    chart = spec.plan if info is None else spec.plan.chart_node()
+    system = build(chart) if cert.certified else None
     if system is None:
         summary = {"spec": spec.source, "status": cert.status, "property": cert.property,
                    "rate": None, "region": {}, "cond": None, "method": cert.method,
@@ -80,11 +93,12 @@ def verify_dmp_spec(path: Path, args) -> int:
     doc = independently_checked(jsonable(_strip(doc)), str(path), args.output, summary)
     cert_ok = doc["status"] == "certified"
     if cert_ok and cert.property == "transverse_contraction":  # paper Remark 1
-        summary["periodic"] = periodic_promise(spec.plan, cert, system).to_json()
+        summary["periodic"] = periodic_promise(
+            chart, cert if info is None else cert.children[0], system).to_json()
     if cert_ok:  # issue #17: the guarantee in the movement's own units
         from dmp.phase_envelope import phase_envelope
 
-        push, phase = _push_envelope(system, opts, spec.dt), phase_envelope(spec.plan)
+        push, phase = _push_envelope(system, opts, spec.dt), phase_envelope(chart)
         summary["envelopes"] = {"push": push.to_json(), "phase": phase.to_json()}
     if args.output:
         write_text_atomic(args.output, json.dumps(doc, indent=1) + "\n")
@@ -96,13 +110,15 @@ def verify_dmp_spec(path: Path, args) -> int:
         print(json.dumps(jsonable(summary), indent=2, allow_nan=False))
     else:
         print(_headline(summary))
+        if cert_ok and info is not None:
+            print("  region: " + _ball_text(summary["region"]["so3"], info.n_position))
         if cert_ok:
             if "envelopes" in summary:
                 print("  push: " + push.text())
                 print("  phase: " + phase.text())
             print("  promise: " + promise_text(cert.property, float(cert.rate), cert.cond,
                                                dmp=True))
-            if _has_sequence(spec.plan):
+            if _has_sequence(chart):
                 print("  windows: " + windows_text())
             if "periodic" in summary:
                 p = summary["periodic"]
@@ -123,6 +139,15 @@ def _push_envelope(system, opts, dt):
     trans = transformation_certificate(system.alpha_z, system.beta_z, system.tau,
                                        system.n_dims, opts.cond_bound)
     return push_envelope(system.alpha_z, system.beta_z, system.tau, trans, dt=dt)
+
+
+def _ball_text(so3: dict, n_position: int) -> str:
+    c = ", ".join(f"{x:.6g}" for x in so3["centre"])
+    what = "the orientation" if n_position == 0 else "the orientation of the pose"
+    return (f"{what} stays in the geodesic ball of {so3['geodesic_radius']:.6g} rad "
+            f"({math.degrees(so3['geodesic_radius']):.4g} deg) around [{c}] (w, x, y, z), "
+            f"proven: at most {decimal_above(so3['invariance_bound'], 6)} rad; the chart Log "
+            "is a diffeomorphism there (radius < pi)")
 
 
 def _has_sequence(node) -> bool:

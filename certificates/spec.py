@@ -27,12 +27,15 @@ import numpy as np
 import dmp
 from certificates import validate as v
 from certificates.errors import InputError
+from certificates.orientation_spec import is_orientation_spec, load_orientation_plan
 from contraction.errors import PreconditionError
 from dmp.combine import as_node, check_rotation, check_window, rotation_2d
 from dmp.io import demo_dims, load_demo, load_primitive
 from dmp.options import Options
+from dmp.orientation import FORMAT as ORIENTATION_FORMAT
 
 TOP_KEYS = {"dmp", "primitives", "plan", "rollout", "verify"}
+ORIENTATION_TOP_KEYS = TOP_KEYS | {"region"}
 DMP_KEYS = {"alpha_z", "beta_z", "alpha_s", "n_basis", "gamma"}
 PRIM_KEYS = {"kind", "demo", "learned", "period", "t_key", "y_key"}
 MOD_KEYS = {"scale", "rotation_deg", "rotation", "time_scale", "offset"}
@@ -54,6 +57,9 @@ class DMPSpec:
     params: dict = field(default_factory=dict)
     dt: float = 1e-3
     t_end: float | None = None
+    # an orientation or pose spec (`certificates.orientation_spec`): its chart and ball;
+    # `plan` is then an `OrientationPlan` or `OrientationNode`, not a positional node
+    orientation: object = None
 
 
 def load_dmp_spec(path) -> DMPSpec:
@@ -63,6 +69,8 @@ def load_dmp_spec(path) -> DMPSpec:
     plan ``{primitive: NAME}`` of that one primitive, unmodulated.
     """
     path = Path(path)
+    if path.suffix.lower() == ".json" and _is_orientation_file(path):
+        return _orientation_primitive_spec(path)
     if path.suffix.lower() == ".json":
         prim = load_primitive(path)
         name = prim.name if prim.name.isidentifier() else "primitive"
@@ -74,7 +82,9 @@ def load_dmp_spec(path) -> DMPSpec:
         raise InputError(src, "", "expected a DMP composition spec (keys 'primitives', "
                          "'plan'); this is a general ODE spec (key 'system'), which cdmp "
                          "verify proves but which has no plan to roll out")
-    v.check_keys(src, "", data, TOP_KEYS, {"primitives", "plan"})
+    orientation = is_orientation_spec(data)
+    v.check_keys(src, "", data, ORIENTATION_TOP_KEYS if orientation else TOP_KEYS,
+                 {"primitives", "plan"})
     params = dict(DEFAULTS)
     if "dmp" in data:
         v.check_keys(src, "dmp", data["dmp"], DMP_KEYS)
@@ -84,14 +94,18 @@ def load_dmp_spec(path) -> DMPSpec:
         if params["n_basis"] < 2:
             raise InputError(src, "dmp.n_basis", f"expected an integer >= 2, got "
                              f"{params['n_basis']}")
-    sources: dict = {}
-    prims = _primitives(src, path.parent, data["primitives"], params, sources)
-    plan = _node(src, "plan", data["plan"], prims, place=None)
-    # one resolved tree for every consumer (build, certify, check, binding, report); each
-    # value passed its own check, but nested modulations multiply
-    with _composing(src, "plan"):
-        plan = as_node(plan, src)
-    spec = DMPSpec(src, plan, prims, sources, params)
+    if orientation:
+        plan, prims, sources, info = load_orientation_plan(src, path.parent, data, params)
+        spec = DMPSpec(src, plan, prims, sources, params, orientation=info)
+    else:
+        sources: dict = {}
+        prims = _primitives(src, path.parent, data["primitives"], params, sources)
+        plan = _node(src, "plan", data["plan"], prims, place=None)
+        # one resolved tree for every consumer (build, certify, check, binding, report); each
+        # value passed its own check, but nested modulations multiply
+        with _composing(src, "plan"):
+            plan = as_node(plan, src)
+        spec = DMPSpec(src, plan, prims, sources, params)
     if "rollout" in data:
         v.check_keys(src, "rollout", data["rollout"], ROLLOUT_KEYS)
         r = data["rollout"]
@@ -100,6 +114,33 @@ def load_dmp_spec(path) -> DMPSpec:
         if "t_end" in r:
             spec.t_end = v.number(src, "rollout.t_end", r["t_end"], lo=0, lo_open=True)
     return spec
+
+
+def _is_orientation_file(path: Path) -> bool:
+    import json
+
+    try:
+        return json.loads(path.read_text(encoding="utf-8")).get("format") == \
+            ORIENTATION_FORMAT
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError, RecursionError):
+        return False  # load_primitive says what is wrong with it
+
+
+def _orientation_primitive_spec(path: Path) -> DMPSpec:
+    """An orientation or pose primitive file as the plan of that one primitive."""
+    from certificates.orientation_spec import OrientationSpec
+    from dmp.orientation_io import load_orientation_primitive
+
+    prim = load_orientation_primitive(path)
+    name = prim.name if prim.name.isidentifier() else "primitive"
+    object.__setattr__(prim.chart, "name", name)
+    node = prim.modulate()
+    info = OrientationSpec(node.centre, prim.n_position, None,
+                           {"centre": [float(x) for x in node.centre],
+                            "n_position": prim.n_position, "radius": None,
+                            "plan": {"primitive": name}})
+    return DMPSpec(str(path), node, {name: prim}, {name: {"learned": str(path)}},
+                   orientation=info)
 
 
 def _primitives(src, base: Path, block, params, sources: dict) -> dict:

@@ -93,6 +93,16 @@ class OrientationPrimitive:
         return OrientationNode(self, _rotation(rotation), float(time_scale), float(scale),
                                None if offset is None else np.asarray(offset, float))
 
+    def content_hash(self) -> str:
+        """sha256 of what defines the motion: the chart primitive's content, the centre and
+        the number of positions (not the name)."""
+        import hashlib
+
+        h = hashlib.sha256(f"{FORMAT}/{FORMAT_VERSION}/{self.n_position}/".encode())
+        h.update(np.ascontiguousarray(self.centre, dtype="<f8").tobytes())
+        h.update(self.chart.content_hash().encode())
+        return h.hexdigest()
+
     def to_dict(self) -> dict:
         return {"format": FORMAT, "version": FORMAT_VERSION, "n_position": self.n_position,
                 "centre": [float(x) for x in self.centre], "chart": self.chart.to_dict()}
@@ -166,6 +176,7 @@ class OrientationTrajectory:
     centre: np.ndarray
     p: np.ndarray | None = None
     pd: np.ndarray | None = None
+    compiled: bool = False  # whether the chart ran as compiled C
 
 
 def learn_orientation(t, q, kind: str = "discrete", centre=None, *, p=None, name: str = "",
@@ -201,7 +212,8 @@ def learn_orientation(t, q, kind: str = "discrete", centre=None, *, p=None, name
         raise InputError(source, "q", f"expected unit quaternions (|q| - 1 up to "
                          f"{np.abs(norms - 1).max():.2g}; dmp.orientation_io normalises)")
     if centre is None:
-        centre = q[-1] if kind == "discrete" else mean_orientation(q)
+        centre = q[-1] if kind == "discrete" else \
+            mean_orientation(q, period_weights(np.asarray(t, float), gains.get("period")))
     centre = _unit(centre, source, "centre")
     v = qt.to_chart(q, centre)
     far = float(np.linalg.norm(v, axis=1).max())
@@ -236,49 +248,105 @@ def learn_orientation(t, q, kind: str = "discrete", centre=None, *, p=None, name
     return OrientationPrimitive(chart, centre, 0 if p is None else 3)
 
 
-def mean_orientation(q: np.ndarray, iterations: int = 50) -> np.ndarray:
-    """The Karcher mean of unit quaternions (P, 4): the point where the chart vectors of
-    the samples average to zero, by fixed-point iteration from the first sample."""
+def mean_orientation(q: np.ndarray, weights=None, iterations: int = 50) -> np.ndarray:
+    """The Karcher mean of unit quaternions (P, 4), with optional weights (P,): the point
+    where the (weighted) chart vectors of the samples average to zero, by fixed-point
+    iteration from the first sample."""
     m = _unit(q[0], "quaternions", "q[0]")
+    w = np.full(len(q), 1.0 / len(q)) if weights is None else \
+        np.asarray(weights, float) / np.sum(weights)
     for _ in range(iterations):
-        step = qt.to_chart(q, m).mean(axis=0)
+        step = w @ qt.to_chart(q, m)
         m = qt.from_chart(step, m)
         if np.linalg.norm(step) < 1e-15:
             break
     return m if m[0] >= 0 else -m
 
 
-def rollout_orientation(node, dt: float = 1e-3, t_end: float | None = None,
-                        radius: float = math.pi - CUT_MARGIN, **kw) -> OrientationTrajectory:
-    """Roll out an orientation or pose node or plan (certified-only, as `dmp.rollout`) and
-    map it to SO(3).
+def period_weights(t: np.ndarray, period: float | None) -> np.ndarray:
+    """Trapezoid weights (P,) of the samples of one period, as `dmp.learn` takes its mean
+    over the closed curve: a closed demo's repeated last sample weighs nothing (else a
+    rhythmic centre would lean towards the first sample)."""
+    span = float(t[-1] - t[0])
+    closed = period is None or abs(span - period) <= 1e-9 * period
+    per = span if period is None else float(period)
+    w = np.zeros(len(t))
+    ends = t[: len(t) - 1] if closed else t
+    dt = np.diff(np.append(ends, ends[0] + per))  # the intervals of the closed curve
+    w[: len(ends)] = 0.5 * (dt + np.roll(dt, 1))
+    return w
 
-    Raises `dmp.UncertifiedError` when the chart node is not certified, and also when the
-    motion leaves the geodesic ball of `radius` around the centre (the region where the
-    chart, and so the certificate, means something): never wrapped around the cut locus.
+
+def rollout_orientation(node, dt: float = 1e-3, t_end: float | None = None,
+                        radius: float | None = None, *, allow_uncertified: bool = False,
+                        options=None, compiled: bool = True) -> OrientationTrajectory:
+    """Roll out an orientation or pose node or plan, certified-only, and map it to SO(3).
+
+    The node must be certified by `dmp.orientation_certify.certify_orientation` on the
+    geodesic ball of `radius` (default: the smallest ball its invariance bound proves):
+    the chart's contraction *and* the proof that the motion stays in the ball.
+
+    Raises
+    ------
+    dmp.UncertifiedError
+        When it is not (unless `allow_uncertified`: then it warns and integrates on the
+        virtual machine), and also when the motion leaves the ball (a defensive check of
+        the proof; with `allow_uncertified`, of the ball of pi - CUT_MARGIN): never wrapped
+        around the cut locus.
     """
-    from dmp.run import UncertifiedError, rollout
+    import warnings
+
+    from dmp.orientation_certify import orientation_certificate
+    from dmp.run import UncertifiedError, UncertifiedWarning, rollout
 
     node = as_orientation_node(node, "dmp.orientation.rollout_orientation")
-    if not 0 < radius < math.pi:
+    if radius is not None and not 0 < radius < math.pi:
         raise ValueError(f"radius must lie in (0, pi), got {radius!r}")
-    traj = rollout(node.chart_node(), dt, t_end, **kw)
-    o = slice(node.n_position, node.n_position + 3)
-    v = traj.y[:, o]
-    far = np.linalg.norm(v, axis=1)
-    if far.max() >= radius:
-        k = int(np.argmax(far >= radius))
-        raise UncertifiedError(f"the orientation leaves the certified ball of {radius:.6g} rad "
+    cert = orientation_certificate(node, radius, options)
+    if cert.certified:
+        ball = cert.region["so3"]["geodesic_radius"]
+    elif allow_uncertified:
+        warnings.warn(f"cdmp: integrating an uncertified orientation node without compiling "
+                      f"it (not certified: {cert.reason})", UncertifiedWarning, stacklevel=2)
+        ball, compiled = math.pi - CUT_MARGIN, False
+    else:
+        raise UncertifiedError(f"not certified: {cert.reason}")
+    with warnings.catch_warnings():  # said once, above
+        warnings.simplefilter("ignore", UncertifiedWarning)
+        traj = rollout(node.chart_node(), dt, t_end, compiled=compiled,
+                       allow_uncertified=allow_uncertified, options=options)
+    out = on_so3(node, traj.t, traj.y, traj.yd, traj.compiled)
+    far = np.linalg.norm(out.v, axis=1)
+    if far.max() >= ball:
+        k = int(np.argmax(far >= ball))
+        raise UncertifiedError(f"the orientation leaves the certified ball of {ball:.6g} rad "
                                f"around its centre at t = {traj.t[k]:.6g} s (angle "
                                f"{far[k]:.6g} rad)")
+    return out
+
+
+def chart_motion(node, dt: float, t_end: float) -> OrientationTrajectory:
+    """The node's motion on the CasADi virtual machine, certificate or not: for sampling a
+    leaf to re-learn it (`dmp.orientation_plan`), where the numbers only need to be
+    deterministic, not certified (the plan that uses them is certified itself)."""
+    from dmp.integrate import rollout
+
+    node = as_orientation_node(node, "dmp.orientation.chart_motion")
+    traj = rollout(node.chart_node(), dt, t_end, compiled=False)
+    return on_so3(node, traj.t, traj.y, traj.yd)
+
+
+def on_so3(node, t, y, yd, compiled: bool = False) -> OrientationTrajectory:
+    """Chart positions y and velocities yd (T, n_position + 3) of `node` on SO(3)."""
+    o = slice(node.n_position, node.n_position + 3)
+    v = y[:, o]
     centre = node.centre
     q = qt.from_chart(v, centre)
-    omega = np.einsum("tij,tj->ti", qt.left_jacobian(v), traj.yd[:, o])
-    pos = slice(0, node.n_position)
+    omega = np.einsum("tij,tj->ti", qt.left_jacobian(v), yd[:, o])
     if node.n_position:
-        return OrientationTrajectory(traj.t, q, omega, v, centre, traj.y[:, pos],
-                                     traj.yd[:, pos])
-    return OrientationTrajectory(traj.t, q, omega, v, centre)
+        pos = slice(0, node.n_position)
+        return OrientationTrajectory(t, q, omega, v, centre, y[:, pos], yd[:, pos], compiled)
+    return OrientationTrajectory(t, q, omega, v, centre, compiled=compiled)
 
 
 def as_orientation_node(node, where: str):

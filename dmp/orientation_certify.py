@@ -30,7 +30,7 @@ import numpy as np
 
 from contraction.certificate import CERTIFIED, NOT_CERTIFIED, Certificate
 from contraction.errors import BeyondRange
-from contraction.exact import float_above, sqrt_up
+from contraction.exact import decimal_above, float_above, sqrt_up
 from dmp.compose import build
 from dmp.coupling import rotation_norm_bound
 from dmp.orientation import CUT_MARGIN, as_orientation_node
@@ -191,10 +191,17 @@ def _retimed_input(leaf, o, n, own, retimed, x0) -> Fraction:
     return c_p * u + c_y * y_bound + c_z * z_bound
 
 
-def certify_orientation(node, radius: float | None = None, opts=None) -> Certificate:
+#: A ball stated without a given radius is the invariance bound widened by this much (and
+#: rounded up to 6 digits), so that a re-check on another machine, whose re-learned leaves
+#: may differ in the last bits, proves it too.
+RADIUS_MARGIN = Fraction(1, 10**6)
+
+
+def certify_orientation(node, radius: float | None = None, opts=None,
+                        progress=None) -> Certificate:
     """Certificate of an orientation node on the geodesic ball of `radius` (rad) around its
-    centre, or not certified with the reason. Without `radius` the smallest ball the
-    invariance bound proves is stated.
+    centre, or not certified with the reason. Without `radius` the ball stated is the
+    invariance bound widened by `RADIUS_MARGIN`.
     """
     from dmp.certify import certify
 
@@ -206,14 +213,14 @@ def certify_orientation(node, radius: float | None = None, opts=None) -> Certifi
             return _refused(region, f"the region's geodesic radius {radius:g} rad reaches the "
                                     "cut locus (pi), where Log is not a diffeomorphism: no "
                                     "chart holds the claim")
-    chart_cert = certify(node.chart_node(), opts)
+    chart_cert = certify(node.chart_node(), opts, progress=progress)
     if not chart_cert.certified:
         return _refused(region, f"chart: {chart_cert.reason}", [chart_cert])
     bound, how = invariance_bound(node)
     if bound is None:
         return _refused(region, f"invariance: {how}", [chart_cert])
     if radius is None:
-        radius = float(bound)
+        radius = float(decimal_above(bound * (1 + RADIUS_MARGIN), 6))
         region["so3"]["geodesic_radius"] = radius
     if not bound <= Fraction(radius) or not bound < math.pi - CUT_MARGIN:
         return _refused(region, f"invariance: the motion is proven to stay within "
@@ -243,3 +250,19 @@ def _norm_above(x) -> Fraction:
 def _label(node) -> str:
     prim = getattr(node, "primitive", None)
     return (prim.name if prim is not None else "") or "orientation"
+
+
+_memo: dict = {}
+
+
+def orientation_certificate(node, radius=None, options=None) -> Certificate:
+    """`certify_orientation`, memoised per node object (rollouts of one node reuse it)."""
+    import weakref
+
+    key = (id(node), radius, options)
+    hit = _memo.get(key)
+    if hit is not None and hit[0]() is node:
+        return hit[1]
+    cert = certify_orientation(node, radius, options)
+    _memo[key] = (weakref.ref(node, lambda _r, k=key: _memo.pop(k, None)), cert)
+    return cert

@@ -1,4 +1,5 @@
-"""Orientation and pose demonstration files (unit quaternions on SO(3)).
+"""Orientation and pose files: demonstrations (unit quaternions on SO(3)), primitive files
+(`save_orientation_primitive`) and rolled-out trajectories (`save_orientation_trajectory`).
 
 CSV with a header row naming the columns, in any order: ``t``, ``qw, qx, qy, qz`` and,
 for a pose, ``x, y, z``. NPZ with arrays ``t`` (P,), ``q`` (P, 4) and optionally
@@ -233,3 +234,69 @@ def _validated(path, t, q, p, where, warn):
     signs = np.concatenate([[1.0], np.cumprod(np.where(dots < 0, -1.0, 1.0))])
     q = q * signs[:, None]
     return t.copy(), q, None if p is None else p.copy()
+
+
+# --- primitive files and trajectories --------------------------------------------------------
+def save_orientation_primitive(prim, path) -> None:
+    """Write an `OrientationPrimitive` as JSON (format ``cdmp-orientation-primitive``)."""
+    import json
+
+    from dmp.io import write_atomic
+
+    write_atomic(path, json.dumps(prim.to_dict(), indent=1) + "\n")
+
+
+def load_orientation_primitive(path):
+    """Read an orientation or pose primitive file; InputError (one line) for anything else."""
+    import json
+
+    from dmp.orientation import OrientationPrimitive
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "", "primitive file not found")
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as err:
+        raise InputError(path, "", f"not a valid JSON primitive file ({err.__class__.__name__})"
+                         ) from None
+    return OrientationPrimitive.from_dict(d, str(path))
+
+
+def trajectory_columns(traj) -> tuple[list[str], np.ndarray]:
+    """The CSV columns of an `OrientationTrajectory`: t, x, y, z (a pose), qw, qx, qy, qz,
+    the world-frame angular velocity wx, wy, wz, and a pose's velocities dx, dy, dz."""
+    names, cols = ["t"], [traj.t[:, None]]
+    if traj.p is not None:
+        names += list(POS_COLUMNS)
+        cols.append(traj.p)
+    names += list(QUAT_COLUMNS) + ["wx", "wy", "wz"]
+    cols += [traj.q, traj.omega]
+    if traj.p is not None:
+        names += [f"d{c}" for c in POS_COLUMNS]
+        cols.append(traj.pd)
+    return names, np.hstack(cols)
+
+
+def save_orientation_trajectory(traj, path) -> None:
+    """Write an `OrientationTrajectory` atomically: CSV (`trajectory_columns`) or NPZ (t, q,
+    omega, v, centre, and p, pd for a pose)."""
+    from dmp.io import atomic_path
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        names, data = trajectory_columns(traj)
+        with atomic_path(path) as tmp:
+            np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="",
+                       fmt="%.17g")
+    elif suffix == ".npz":
+        arrays = {"t": traj.t, "q": traj.q, "omega": traj.omega, "v": traj.v,
+                  "centre": traj.centre}
+        if traj.p is not None:
+            arrays.update(p=traj.p, pd=traj.pd)
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **arrays)
+    else:
+        raise InputError(path, "", "expected an output file ending in .csv or .npz")

@@ -8,9 +8,9 @@ it is: a parallel combination is then the weighted sum of the leaves' rotation v
 their common goal, exactly. A leaf with another centre (a sequence from one goal to
 another, or a parallel of movements about different orientations) is not linear in that
 chart (``Log(Exp(v) C R_c^T)`` is not linear in v), so it is re-learned there: its own
-certified rollout, mapped to the plan's chart, is learned again with the same kind, gains
-and basis (`relearned_in_chart`; the re-learned leaf reproduces the leaf to its fit error,
-measured in tests/orientation). The plan is then a positional tree on the chart, certified
+motion (`dmp.orientation.chart_motion`), mapped to the plan's chart, is learned again with
+the same kind, gains and basis (`relearned_in_chart`; the re-learned leaf reproduces the
+leaf to its fit error, measured in tests/orientation). The plan is then a positional tree on the chart, certified
 and rolled out as one (`dmp.orientation_certify`, `dmp.orientation.rollout_orientation`);
 its state is continuous, and so is the orientation Exp(v) R_c (no jump at window edges).
 Every leaf must stay below pi - CUT_MARGIN from R_c, or the plan is refused.
@@ -31,12 +31,14 @@ from dmp.orientation import (
     OrientationPrimitive,
     _unit,
     as_orientation_node,
+    chart_motion,
     learn_orientation,
-    rollout_orientation,
 )
 
-#: Two centres closer than this (rad) are the same chart.
-SAME_CENTRE = 1e-12
+#: Two centres closer than this (rad) are the same chart: a leaf within it of the plan's
+#: centre enters unchanged, its motion turned by at most this angle (demo files write
+#: quaternions to 12 digits, so a goal and a mean read from two files differ by ~1e-12).
+SAME_CENTRE = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,8 +101,9 @@ def _in_one_chart(nodes, centre, where):
 
 
 def relearned_in_chart(node: OrientationNode, centre: np.ndarray) -> OrientationPrimitive:
-    """The node's movement learned again in the chart at `centre` from its own certified
-    rollout (modulation included: the result is unmodulated at time scale 1).
+    """The node's movement learned again in the chart at `centre` from its own motion
+    (`chart_motion`: deterministic samples; the plan is certified as a whole), its
+    modulation included: the result is unmodulated at time scale 1.
 
     A discrete leaf is sampled over its duration (its goal: where it is then); a
     rhythmic one over one period after its start-up transient, so that the samples are its
@@ -114,7 +117,7 @@ def relearned_in_chart(node: OrientationNode, centre: np.ndarray) -> Orientation
         # the plan); its goal is then where the leaf is at tau (its goal to the fit error;
         # setting the exact goal there would put a kink into the samples' derivatives)
         dt = tau / math.ceil(tau / dt)
-        traj = rollout_orientation(node, dt=dt, t_end=tau)
+        traj = chart_motion(node, dt, tau)
         t, sl = traj.t, slice(None)
     else:
         period = 2 * math.pi * tau
@@ -124,7 +127,7 @@ def relearned_in_chart(node: OrientationNode, centre: np.ndarray) -> Orientation
         # 20 time constants 2 tau / alpha_z of the transformation system, so the start-up
         # transient has gone (e^-20)
         k0 = per * max(1, math.ceil(40 * tau / p.alpha_z / period))
-        traj = rollout_orientation(node, dt=dt, t_end=(k0 + per) * dt)
+        traj = chart_motion(node, dt, (k0 + per) * dt)
         sl = slice(k0, k0 + per + 1)
         t = traj.t[sl] - traj.t[k0]
     q = traj.q[sl]

@@ -13,6 +13,14 @@ wrist_rhythm.csv (t, qw, qx, qy, qz): a wrist oscillating about a fixed mean ori
 figure eight), period 2 s, exactly 3 periods, sampled closed (the last sample repeats the
 first). 601 samples.
 
+wrist_period.csv: the first period of wrist_rhythm.csv (201 samples, closed), as
+`cdmp learn` and specs take a rhythmic demo.
+
+pose_polish.csv (t, x, y, z, qw, qx, qy, qz): polishing at the reach's goal pose: the
+tool circles 4 cm around the goal position in the horizontal plane while the pad rocks
+by 5 degrees about two tool axes in quadrature (so its mean orientation is the goal's),
+period 2 s, one period sampled closed, 201 samples.
+
 Quaternions are scalar first, [qw, qx, qy, qz], composed by the Hamilton product. No
 randomness: the files are the same on every run.
 
@@ -39,6 +47,11 @@ RHYTHM_PERIOD = 2.0
 RHYTHM_PERIODS = 3
 RHYTHM_SAMPLES = 601
 RHYTHM_AMPLITUDE_DEG = (25.0, 8.0)
+
+POLISH_PERIOD = 2.0
+POLISH_SAMPLES = 201
+POLISH_RADIUS = 0.04
+POLISH_ROCK_DEG = 5.0
 
 
 def quat_mul(a, b):
@@ -104,6 +117,20 @@ def wrist_rhythm():
     return t, q
 
 
+def pose_polish():
+    """The rhythmic polishing pose at the reach's goal: t (P,), p (P, 3), q (P, 4)."""
+    t = np.linspace(0.0, POLISH_PERIOD, POLISH_SAMPLES)
+    w = 2 * np.pi / POLISH_PERIOD
+    circle = np.column_stack([np.cos(w * t), np.sin(w * t), np.zeros_like(t)])
+    p = REACH_GOAL + POLISH_RADIUS * circle
+    a = np.radians(POLISH_ROCK_DEG)
+    goal = pose_tilt()[2][-1]
+    rock = np.column_stack([a * np.sin(w * t), a * np.cos(w * t), np.zeros_like(t)])
+    q = quat_mul(goal, quat_exp(rock))  # rocking about the tool's own axes
+    p[-1], q[-1] = p[0], q[0]  # exactly closed
+    return t, p, q
+
+
 def write_csv(path, columns):
     header = ",".join(columns)
     data = np.column_stack(list(columns.values()))
@@ -122,7 +149,15 @@ def main(outdir="examples/demos"):
     t, q = wrist_rhythm()
     write_csv(out / "wrist_rhythm.csv", {"t": t, **{c: q[:, j] for j, c in
                                                     enumerate(("qw", "qx", "qy", "qz"))}})
-    print(f"wrote pose_tilt.csv and wrist_rhythm.csv to {out}")
+    one = RHYTHM_SAMPLES // RHYTHM_PERIODS + 1
+    write_csv(out / "wrist_period.csv", {"t": t[:one], **{c: q[:one, j] for j, c in
+                                                        enumerate(("qw", "qx", "qy", "qz"))}})
+    t, p, q = pose_polish()
+    write_csv(out / "pose_polish.csv", {"t": t, "x": p[:, 0], "y": p[:, 1], "z": p[:, 2],
+                                        **{c: q[:, j] for j, c in enumerate(("qw", "qx", "qy",
+                                                                             "qz"))}})
+    print(f"wrote pose_tilt.csv, wrist_rhythm.csv, wrist_period.csv and pose_polish.csv to "
+          f"{out}")
 
 
 if __name__ == "__main__":

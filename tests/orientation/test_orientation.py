@@ -126,7 +126,7 @@ def test_a_region_reaching_the_cut_locus_is_not_certified(tilt):
 
 
 def test_rollout_refuses_to_leave_the_ball(tilt):
-    with pytest.raises(dmp.UncertifiedError, match="leaves the certified ball"):
+    with pytest.raises(dmp.UncertifiedError, match="not certified|leaves the certified ball"):
         rollout_orientation(tilt[2], dt=1e-3, t_end=3.0, radius=0.3)
 
 
