@@ -11,8 +11,8 @@ chart (``Log(Exp(v) C R_c^T)`` is not linear in v), so it is re-learned there: i
 motion (`dmp.orientation.chart_motion`), mapped to the plan's chart, is learned again with
 the same kind, gains and basis (`relearned_in_chart`; the re-learned leaf reproduces the
 leaf to its fit error, measured in tests/orientation). The plan is then a positional tree
-on the chart, certified and rolled out as one (`dmp.orientation_certify`, `dmp.orientation.rollout_orientation`);
-its state is continuous, and so is the orientation Exp(v) R_c (no jump at window edges).
+on the chart, certified and rolled out as one (`dmp.orientation_certify`,
+`dmp.orientation.rollout_orientation`); its state is continuous, and so is the orientation Exp(v) R_c (no jump at window edges).
 Every leaf must stay below pi - CUT_MARGIN from R_c, or the plan is refused.
 """
 
