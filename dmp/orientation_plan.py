@@ -12,8 +12,9 @@ motion (`dmp.orientation.chart_motion`), mapped to the plan's chart, is learned 
 the same kind, gains and basis (`relearned_in_chart`; the re-learned leaf reproduces the
 leaf to its fit error, measured in tests/orientation). The plan is then a positional tree
 on the chart, certified and rolled out as one (`dmp.orientation_certify`,
-`dmp.orientation.rollout_orientation`); its state is continuous, and so is the orientation Exp(v) R_c (no jump at window edges).
-Every leaf must stay below pi - CUT_MARGIN from R_c, or the plan is refused.
+`dmp.orientation.rollout_orientation`); its state is continuous, and so is the orientation
+Exp(v) R_c (no jump at window edges). Every leaf must stay below pi - CUT_MARGIN from R_c,
+or the plan is refused.
 """
 
 from __future__ import annotations
