@@ -30,7 +30,8 @@ def certificate_path(item: Path) -> Path:
 
 
 def discover(root: Path) -> list[tuple[Path, str]]:
-    """Specs (*.yaml, *.yml) and primitive files (JSON with format cdmp-primitive)."""
+    """Specs (*.yaml, *.yml) and primitive files (JSON with format cdmp-primitive or
+    cdmp-orientation-primitive)."""
     items = []
     for p in sorted(root.rglob("*")):
         if not p.is_file() or any(part.startswith(".") for part in p.relative_to(root).parts):
@@ -42,7 +43,7 @@ def discover(root: Path) -> list[tuple[Path, str]]:
                 fmt = json.loads(p.read_text(encoding="utf-8")).get("format")
             except (OSError, ValueError, AttributeError):
                 fmt = None
-            if fmt == "cdmp-primitive":
+            if fmt in ("cdmp-primitive", "cdmp-orientation-primitive"):
                 items.append((p, "primitive"))
     return items
 

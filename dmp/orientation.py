@@ -263,6 +263,24 @@ def mean_orientation(q: np.ndarray, weights=None, iterations: int = 50) -> np.nd
     return m if m[0] >= 0 else -m
 
 
+def reproduction_error(prim: OrientationPrimitive, t, q, p=None) -> dict:
+    """How far the primitive's own rollout is from its demo (evidence, as
+    `dmp.run.reproduction_error`): the largest angle (rad) between rolled-out and demo
+    orientations, and for a pose the largest position error as a fraction of the demo's
+    extent."""
+    from dmp.run import at_demo_times
+
+    t = np.asarray(t, float)
+    got = at_demo_times(prim.chart, t)
+    o = prim.orientation
+    turn = qt.angle(qt.multiply(qt.from_chart(got[:, o], prim.centre), qt.conjugate(q)))
+    out = {"angle_max_rad": float(turn.max())}
+    if p is not None:
+        err = np.linalg.norm(got[:, : prim.n_position] - p, axis=1)
+        out["position_max"] = float(err.max() / (float(np.ptp(p, axis=0).max()) or 1.0))
+    return out
+
+
 def period_weights(t: np.ndarray, period: float | None) -> np.ndarray:
     """Trapezoid weights (P,) of the samples of one period, as `dmp.learn` takes its mean
     over the closed curve: a closed demo's repeated last sample weighs nothing (else a

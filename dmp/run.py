@@ -220,6 +220,14 @@ def reproduction_error(prim, t, y) -> tuple[float, float]:
     """
     t = np.asarray(t, float)
     y = np.asarray(y, float).reshape(t.size, -1)
+    err = np.linalg.norm(at_demo_times(prim, t) - y, axis=1)
+    extent = float(np.ptp(y, axis=0).max()) or 1.0
+    return float(err.max() / extent), float(np.sqrt(np.mean(err**2)) / extent)
+
+
+def at_demo_times(prim, t) -> np.ndarray:
+    """The primitive's own unmodulated rollout (virtual machine) at the demo's sample
+    times t (P,), shape (P, n); a rhythmic one over its second period."""
     rel = t - t[0]
     dt = float(min(1e-3, np.min(np.diff(t))))
     if prim.kind == "rhythmic":
@@ -229,7 +237,5 @@ def reproduction_error(prim, t, y) -> tuple[float, float]:
     else:
         end = rel[-1]
     traj = integrate.rollout(prim.modulate(), dt, max(end, dt), compiled=False)
-    got = np.column_stack([np.interp(rel, traj.t, traj.y[:, j]) for j in range(y.shape[1])])
-    err = np.linalg.norm(got - y, axis=1)
-    extent = float(np.ptp(y, axis=0).max()) or 1.0
-    return float(err.max() / extent), float(np.sqrt(np.mean(err**2)) / extent)
+    return np.column_stack([np.interp(rel, traj.t, traj.y[:, j])
+                            for j in range(traj.y.shape[1])])
