@@ -4,6 +4,7 @@
     python scripts/bench_rollout.py --steps 20 --repeats 1 --variants 4 --quick
     python scripts/bench_rollout.py --online-only         # dmp.Runner.step() vs DMP.step (#17)
     python scripts/bench_rollout.py --orientation-only    # rollout_orientation vs CartesianDMP
+    python scripts/bench_rollout.py --pose-only           # the same on a pose (position too)
 
 One primitive per configuration (n_dims, n_basis) is learned once with `dmp.learn`
 from a synthetic smooth demo of duration 1 s (so tau = 1), and the same weights
@@ -467,16 +468,19 @@ class _Orientation:
 
 
 class CdmpOrientationRollout(_Orientation):
-    """`dmp.orientation.rollout_orientation(prim, dt, t_end)` of a certified primitive,
+    """`dmp.orientation.rollout_orientation(node, dt, t_end)` of a certified primitive,
     warm (certificate and compiled rollout memoised): the chart's open loop, then Exp to
-    quaternions and the angular velocity."""
+    quaternions and the angular velocity. The node (`prim.modulate()`) is made once and
+    kept: the orientation certificate is memoised per node object, and a primitive passed
+    itself would be a new node, certified again (0.17 s), at every call."""
 
     name = "cdmp rollout_orientation() end to end"
 
     def __init__(self, prim, dt, n_steps):
         from dmp.orientation import rollout_orientation
 
-        self.f, self.prim, self.dt, self.t_end = rollout_orientation, prim, dt, n_steps * dt
+        self.f, self.prim, self.dt, self.t_end = rollout_orientation, prim.modulate(), dt, \
+            n_steps * dt
         self.run()
 
     def run(self):
@@ -617,6 +621,154 @@ def format_orientation(res) -> str:
         lines.append(f"{name:44s} {1e3 * r['median_s']:10.3f} {1e3 * r['min_s']:9.3f} "
                      f"{r['per_step_us']:8.2f} {r['median_s'] / cdmp:7.1f}  "
                      f"{r['vs_demo_rad']:.1e} / {r['vs_cdmp_rad']:.1e}")
+    return "\n".join(lines)
+
+
+# --- pose (issue #16) ------------------------------------------------------------------------
+class _Pose:
+    """A runner of the pose row: `run()` rolls out n_steps; `positions()`, `quaternions()`."""
+
+    def positions(self):
+        return self.P
+
+    def quaternions(self):
+        return self.Q
+
+
+class CdmpPoseRollout(_Pose):
+    """`rollout_orientation(node, dt, t_end)` of a certified pose primitive (one 6-D chart
+    primitive: x, y, z, rx, ry, rz), warm: the chart's open loop, then Exp and omega. The
+    node (`prim.modulate()`) is made once and kept, as in `CdmpOrientationRollout`."""
+
+    name = "cdmp rollout_orientation() end to end"
+
+    def __init__(self, prim, dt, n_steps):
+        from dmp.orientation import rollout_orientation
+
+        self.f, self.prim, self.dt, self.t_end = rollout_orientation, prim.modulate(), dt, \
+            n_steps * dt
+        self.run()
+
+    def run(self):
+        traj = self.f(self.prim, self.dt, self.t_end)
+        self.P, self.Q = traj.p, traj.q
+
+
+class CdmpPoseSteps(_Pose):
+    """`dmp.Runner` on the 6-D chart node, one compiled RK4 step per call: the position
+    and its velocity as they come, the chart point mapped to ``Exp(v) q_c`` and ``omega =
+    J(v) dv/dt`` (`_exp_times`), as CartesianDMP.step returns y and yd."""
+
+    name = "cdmp Runner.step() + Exp and omega"
+
+    def __init__(self, prim, dt, n_steps):
+        node = prim.modulate()
+        self.r, self.c, self.n_steps = dmp.Runner(node.chart_node(), dt), \
+            tuple(float(x) for x in node.centre), n_steps
+        self.P, self.Q = np.zeros((n_steps + 1, 3)), np.zeros((n_steps + 1, 4))
+
+    def run(self):
+        r, c, P, Q = self.r, self.c, self.P, self.Q
+        r.reset()
+        y = r.y.tolist()
+        P[0], Q[0] = y[:3], _exp_times(y[3:], (0.0, 0.0, 0.0), c)[0]
+        step = r.step
+        for k in range(1, self.n_steps + 1):
+            y, yd = step()
+            y, yd = y.tolist(), yd.tolist()
+            P[k] = y[:3]
+            Q[k], omega = _exp_times(y[3:], yd[3:], c)
+
+
+class MpPoseOpenLoop(_Pose):
+    """`CartesianDMP.open_loop()`: positions by its `rk4-cython` step, orientations by its
+    Cython `dmp_step_quaternion`, weights from its own `imitate` of the pose."""
+
+    name = "movement_primitives CartesianDMP.open_loop"
+
+    def __init__(self, m, dt, n_steps):
+        self.m, self.run_t = m, n_steps * dt - 0.5 * dt
+
+    def run(self):
+        Y = self.m.open_loop(run_t=self.run_t)[1]
+        self.P, self.Q = Y[:, :3], Y[:, 3:]
+
+
+class MpPoseSteps(_Pose):
+    """`CartesianDMP.step(last_y, last_yd)` n_steps times (its control-loop API)."""
+
+    name = "movement_primitives CartesianDMP.step"
+
+    def __init__(self, m, dt, n_steps):
+        self.m, self.n_steps = m, n_steps
+        self.P, self.Q = np.zeros((n_steps + 1, 3)), np.zeros((n_steps + 1, 4))
+
+    def run(self):
+        m, P, Q = self.m, self.P, self.Q
+        m.reset()
+        y, yd = m.start_y.copy(), m.start_yd.copy()
+        P[0], Q[0] = y[:3], y[3:]
+        step = m.step
+        for k in range(1, self.n_steps + 1):
+            y, yd = step(y, yd)
+            P[k], Q[k] = y[:3], y[3:]
+
+
+def bench_pose(n_steps=3000, repeats=7, dt=DT, peers=True, log=print):
+    """The pose row: `examples/demos/pose_tilt.csv` (3 s, 451 samples), learned by cdmp as
+    one pose primitive and by CartesianDMP's own `imitate` with the same gains and basis
+    (`compare_cartesian_dmp`); each runner's rollout checked against the demo (at the 151
+    samples on the dt grid) and against cdmp's, positions (m) and orientations (rad), then
+    timed interleaved."""
+    from dmp import quaternion as qt
+    from dmp.orientation import learn_orientation
+    from dmp.orientation_certify import certify_orientation
+
+    cmp = _compare_module()
+    t, q, p = cmp.load_pose_demo()
+    prim = learn_orientation(t, q, "discrete", p=p, name="pose_tilt")
+    cert = certify_orientation(prim)
+    runners = [CdmpPoseRollout(prim, dt, n_steps), CdmpPoseSteps(prim, dt, n_steps)]
+    if peers and peers_available().get("movement_primitives"):
+        m = cmp.peer_learned(t, q, prim, dt, p=p)
+        runners += [MpPoseOpenLoop(m, dt, n_steps), MpPoseSteps(m, dt, n_steps)]
+    for r in runners:
+        r.run()
+    P0, Q0 = runners[0].positions(), runners[0].quaternions()
+    i, k = cmp.on_grid(t, dt)
+    i, k = i[k <= n_steps], k[k <= n_steps]
+    extent = float(np.linalg.norm(p - p[-1], axis=1).max())
+    res = {"demo": "examples/demos/pose_tilt.csv (0.5 m reach, 40 deg tilt about a turning "
+                   "axis), 3 s, 451 samples", "n_steps": n_steps, "repeats": repeats,
+           "certified": bool(cert.certified), "extent_m": extent, "n_on_grid": len(i),
+           "runners": {}}
+    times = time_interleaved(runners, repeats)
+    for r in runners:
+        P, Q, ts = r.positions(), r.quaternions(), times[r.name]
+        res["runners"][r.name] = {
+            "median_s": float(np.median(ts)), "min_s": float(np.min(ts)),
+            "per_step_us": 1e6 * float(np.median(ts)) / n_steps,
+            "vs_demo_m": float(np.linalg.norm(P[k] - p[i], axis=1).max()),
+            "vs_demo_rad": float(qt.angle(qt.multiply(Q[k], qt.conjugate(q[i]))).max()),
+            "vs_cdmp_m": float(np.linalg.norm(P - P0, axis=1).max()),
+            "vs_cdmp_rad": float(qt.angle(qt.multiply(Q, qt.conjugate(Q0))).max())}
+    log(format_pose(res))
+    return res
+
+
+def format_pose(res) -> str:
+    lines = [f"\nPose: {res['demo']}; {res['n_steps']} steps at dt = {DT:g}, median of "
+             f"{res['repeats']} interleaved runs (cdmp primitive certified: {res['certified']});"
+             f" vs demo at the {res['n_on_grid']} samples on the grid, extent "
+             f"{res['extent_m']:.3g} m",
+             f"{'runner':44s} {'median ms':>10s} {'min ms':>9s} {'us/step':>8s} {'/cdmp':>7s}"
+             f"  vs demo m / rad   vs cdmp m / rad"]
+    cdmp = res["runners"][CdmpPoseRollout.name]["median_s"]
+    for name, r in res["runners"].items():
+        lines.append(f"{name:44s} {1e3 * r['median_s']:10.3f} {1e3 * r['min_s']:9.3f} "
+                     f"{r['per_step_us']:8.2f} {r['median_s'] / cdmp:7.1f}  "
+                     f"{r['vs_demo_m']:.1e} / {r['vs_demo_rad']:.1e}  "
+                     f"{r['vs_cdmp_m']:.1e} / {r['vs_cdmp_rad']:.1e}")
     return "\n".join(lines)
 
 
@@ -1056,6 +1208,8 @@ def main(argv=None) -> int:
     ap.add_argument("--orientation-only", action="store_true",
                     help="only the orientation row: rollout_orientation against CartesianDMP")
     ap.add_argument("--orientation-repeats", type=int, default=7)
+    ap.add_argument("--pose-only", action="store_true",
+                    help="only the pose row: rollout_orientation of a pose against CartesianDMP")
     a = ap.parse_args(argv)
     configs = ((2, 5),) if a.quick else CONFIGS
     info = machine()
@@ -1071,12 +1225,18 @@ def main(argv=None) -> int:
             a.json.write_text(json.dumps({"machine": info, "online": online, "targets": lines,
                                           "argv": sys.argv}, indent=1))
         return 0
-    orient_steps = 3 * a.steps  # the tilt demo lasts 3 s: 3000 steps at the defaults
+    orient_steps = 3 * a.steps  # the tilt and pose demos last 3 s: 3000 steps at the defaults
     if a.orientation_only:
         orient = bench_orientation(orient_steps, a.orientation_repeats, peers=not a.no_peers)
         if a.json:
             a.json.write_text(json.dumps({"machine": info, "orientation": orient,
                                           "argv": sys.argv}, indent=1))
+        return 0
+    if a.pose_only:
+        pose = bench_pose(orient_steps, a.orientation_repeats, peers=not a.no_peers)
+        if a.json:
+            a.json.write_text(json.dumps({"machine": info, "pose": pose, "argv": sys.argv},
+                                         indent=1))
         return 0
     cfg = bench_configs(configs, a.steps, a.repeats, peers=not a.no_peers)
     bres = bench_batch(n_variants=a.variants, n_steps=a.steps, repeats=a.batch_repeats,
@@ -1087,6 +1247,8 @@ def main(argv=None) -> int:
                           repeats=a.repeats, peers=not a.no_peers)
     orient = bench_orientation(orient_steps, 1 if a.quick else a.orientation_repeats,
                                peers=not a.no_peers)
+    pose = bench_pose(orient_steps, 1 if a.quick else a.orientation_repeats,
+                      peers=not a.no_peers)
     print("\nTargets:")
     lines = targets(cfg, bres, first, online)
     for line in lines:
@@ -1094,7 +1256,7 @@ def main(argv=None) -> int:
     if a.json:
         a.json.write_text(json.dumps({"machine": info, "configs": cfg, "batch": bres,
                                       "first_use": {str(k): v for k, v in first.items()},
-                                      "online": online, "orientation": orient,
+                                      "online": online, "orientation": orient, "pose": pose,
                                       "targets": lines, "argv": sys.argv},
                                      indent=1))
     return 0
