@@ -212,8 +212,10 @@ def _none(reason: str) -> InvarianceBound:
 
 @dataclass
 class _Leaf:
-    """One discrete leaf's input ``act(t) (gain R F(s) + const)`` (gain = w a / tau,
-    enclosed), phase rate r, start t0 (its phase held at 1 until then)."""
+    """One directly driving leaf's input ``act(t) (gain R F(theta) + const)`` (gain = w a /
+    tau, enclosed). Discrete: theta = s, phase rate r, start t0 (s held at 1 until then).
+    Rhythmic: theta the oscillator's angle ``theta0 + omega t`` (a clock), F the von Mises
+    forcing (no factor s), `slope` sup ||dF/dtheta||."""
 
     label: str
     weights: np.ndarray  # (N, n)
@@ -222,12 +224,38 @@ class _Leaf:
     gain: tuple  # float interval of w a / tau
     rotation: np.ndarray  # (n, n)
     norm: float  # upper bound of |w a / tau| ||R||
-    rate: Fraction
-    slope: Fraction  # sup ||F'|| on [0, 1]
+    rate: Fraction  # discrete: the phase rate; rhythmic: 0 (unused)
+    slope: Fraction  # sup ||F'|| on [0, 1] (discrete) or over the angle (rhythmic)
     alpha_s: float
     t0: float = 0.0  # max(start, 0): s = 1 on [0, t0], e^{-r (t - t0)} after
     const: tuple = None  # float interval vector (n,): (w / tau) (a R fl(K g) + fl(K b))
     windows: tuple = ()  # ((sequence start, (t1, t2, t3, t4)), ...) above the leaf
+    kind: str = "discrete"
+    theta0: arb = None  # rhythmic: the angle at t = 0 (arb atan2 of the float start state)
+    omega: Fraction = None  # rhythmic: d theta / dt = 1 / fl(tau k), exactly
+    cos_c: np.ndarray = None  # rhythmic: the graph's float cos and sin of the centres
+    sin_c: np.ndarray = None
+    reach: float = 0.0  # rhythmic: an upper bound of max_i ||w_i|| (F is in their hull)
+
+
+@dataclass
+class _Own:
+    """A re-timed leaf (`dmp.compose.retiming`): its own critically damped transformation
+    system ``x_l' = A_l x_l + e2 phi_l(s)^T`` (phi_l = its leaf input p_l / tau_l, the
+    discrete `leaf`), and its term in the shared input, ``act (cp phi_l + cy y_l + cz
+    z_l)`` (cp = w c_p a / a_l, cy = w c_y a, cz = w c_z a: float intervals)."""
+
+    label: str
+    a: Fraction
+    b: Fraction
+    lam: Fraction
+    x0: np.ndarray  # (2, n)
+    leaf: _Leaf  # its input phi_l, no windows
+    rest: tuple  # y_l* = phi_l0 / b_l, float interval vector
+    cp: tuple
+    cy: tuple
+    cz: tuple
+    windows: tuple = ()
 
 
 @dataclass
@@ -252,6 +280,8 @@ class _Model:
     checks: list
     groups: list = field(default_factory=list)
     t_last: float = 0.0  # every window edge and every start is at or before it
+    owns: list = field(default_factory=list)  # re-timed leaves
+    swing: float = 0.0  # rhythmic: an upper bound of sup_t ||phi_per(t) - phi0||
 
 
 def position_bound(node, centre=None, horizon: float | None = None, *,
@@ -294,10 +324,17 @@ def position_bound(node, centre=None, horizon: float | None = None, *,
         if v is not None and not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
             return _none(f"{name}: expected a time > 0, got {v!r}")
     h_max = _dyadic_below(1.0 / (4.0 * float(model.lam)))
-    r_min = min(lf.rate for lf in model.leaves)
+    # the tail's slowest decay, of the terms still switched on after the last edge
+    last = np.array([model.t_last])
+    live = [(lf.rate, lf.windows) for lf in model.leaves if lf.kind == "discrete"] + \
+        [(min(o.leaf.rate, o.lam / 4), o.windows) for o in model.owns]
+    rates = [r for r, wins in live  # (only a heuristic for T: any T is sound)
+             if float(np.max(np.abs(np.concatenate(_activation(wins, last, last))))) > 1e-9]
+    r_min = min(rates) if rates else None
     # first pass: coarse, to measure the movement (its bound is sound too)
     h = h_max if step is None else min(h_max, _dyadic_below(step))
-    T = horizon if horizon is not None else model.t_last + math.log(1e2) / float(r_min)
+    T = horizon if horizon is not None else \
+        model.t_last + (math.log(1e2) / float(r_min) if r_min else 0.0)
     T = max(T, model.t_last)
     try:
         best = _pass(model, c, h, T)
@@ -309,11 +346,12 @@ def position_bound(node, centre=None, horizon: float | None = None, *,
         h2, T2 = h, T
         if step is None and best.parts["lipschitz"] > tolerance * scale:
             h2 = _dyadic_below(h * tolerance * scale / best.parts["lipschitz"])
-        excess = best.parts["tail"] - best.parts["rest"]
-        if horizon is None and best.parts["tail"] > best.parts["stepped"] * (1 - tolerance) \
-                and excess > tolerance * scale:
+        excess = best.parts["excess"]
+        if horizon is None and r_min and best.parts["tail"] > best.parts["stepped"] * \
+                (1 - tolerance) and excess > tolerance * scale:
             T2 = T + math.log(excess / (tolerance * scale)) / float(r_min)
-        h2 = min(h_max, max(h2, _dyadic_above(T2 / MAX_STEPS)))
+        end = best.parts["end"] + (T2 - T)  # the stepped span follows T
+        h2 = min(h_max, max(h2, _dyadic_above(end / MAX_STEPS)))
         if h2 >= h and T2 <= T:
             break
         h, T = h2, T2
@@ -366,18 +404,10 @@ def _shared_block(A, n: int):
 
 def _model(node) -> _Model | str:
     """The linear model of the plan, checked on its graph, or the reason it has none."""
-    leaves = list(node.leaves())
-    for lf in leaves:
-        if lf.primitive.kind != "discrete":
-            return f"leaf {lf.primitive.name or '?'!r} is rhythmic: only discrete leaves are " \
-                   "covered (an oscillator never comes to rest)"
     try:
         dsys = build(node)
     except (PreconditionError, InputError) as err:  # e.g. leaves of different alpha_z
         return f"composition: {err}"
-    if dsys.retimed:
-        return ("a leaf is re-timed (its own transformation system, input c_p p + c_y y_l + "
-                "c_z z_l): not covered")
     structure = structure_checks(dsys)
     if isinstance(structure, str):
         return f"structure: {structure}"
@@ -398,43 +428,70 @@ def _model(node) -> _Model | str:
     groups = []
     for _, off, w, wins in (it for it in items if it[0] == "group"):
         groups.append(_Group(fi.mul(_frac_iv(w * a), point(K * off)), wins))
-    out = []
+    out, owns, taus = [], [], set()
     t_last = 0.0
+    # the state at which the graph's limit input is read: every discrete phase at 0, every
+    # re-timed leaf's own system at its rest (a box), every oscillator at angle 0
+    rest_lo, rest_hi = np.zeros(sysm.x.numel()), np.zeros(sysm.x.numel())
     for (label, leaf, sl, start), (_, leaf2, w, wins, start2) in zip(dsys.leaves, leaf_items,
                                                                       strict=True):
         if leaf2.primitive is not leaf.primitive or start2 != start:
             return f"leaf {label}: the tree walk does not match the build (start {start:g})"
+        p = leaf.primitive
+        own = dsys.retimed.get(label)
+        if p.kind == "rhythmic":
+            if own is not None:
+                return (f"leaf {label} is rhythmic and re-timed (its own transformation "
+                        "system driven by an oscillator): not covered")
+            got = _rhythmic_leaf(label, leaf, Fraction(w), a, dsys, sl, wins)
+            if isinstance(got, str):
+                return got
+            out.append(got)
+            taus.add(float(p.tau * leaf.time_scale))
+            rest_lo[sl.start], rest_hi[sl.start] = 1.0, 1.0
+            continue
         if float(dsys.x0[sl][0]) != 1.0:
             return f"leaf {label} does not start with s = 1"
-        p = leaf.primitive
         rate = structure.discrete_rates[label]
-        if not rate < lam:
-            return f"leaf {label}'s phase is not slower than the transformation system"
-        gain = Fraction(w) * Fraction(float(leaf.scale)) / tau
-        norm = abs(gain) * rotation_norm_bound(leaf.rotation)
+        t0 = max(float(start), 0.0)
+        why = _phase_is_held_then_free(sysm, sl, rate, t0)
+        if why:
+            return f"leaf {label}: {why}"
+        t_last = max(t_last, t0)
         cen, wid = basis.gaussian_centres(p.n_basis, p.alpha_s)
         R = np.asarray(leaf.rotation, float)
         ab = p.alpha_z * p.beta_z  # the graph's constants fl(ab g) and fl(ab b)
         cg, cb = ab * np.asarray(p.goal, float), ab * np.asarray(leaf.offset, float)
         Rg = fi.sum_interval(fi.mul(point(R), point(cg[None, :])), axis=1)
+        if own is not None:
+            got = _own_system(label, leaf, Fraction(w), a, structure, dsys, own, rate, t0,
+                              cen, wid, R, Rg, cb, wins)
+            if isinstance(got, str):
+                return got
+            owns.append(got)
+            osl = own[0]
+            rest_lo[osl.start:osl.start + n], rest_hi[osl.start:osl.start + n] = got.rest
+            continue
+        if not rate < lam:
+            return f"leaf {label}'s phase is not slower than the transformation system"
+        gain = Fraction(w) * Fraction(float(leaf.scale)) / tau
+        norm = abs(gain) * rotation_norm_bound(leaf.rotation)
         const = fi.add(fi.mul(_frac_iv(gain), Rg), fi.mul(_frac_iv(w * a), point(cb)))
-        t0 = max(float(start), 0.0)
-        why = _phase_is_held_then_free(sysm, sl, rate, t0)
-        if why:
-            return f"leaf {label}: {why}"
         out.append(_Leaf(label, np.asarray(p.weights, float), cen, wid, _frac_iv(gain), R,
                          float_above(norm), rate, forcing_slope(p), float(p.alpha_s), t0,
                          const, wins))
-        t_last = max(t_last, t0)
-    for wins in [lf.windows for lf in out] + [g.windows for g in groups]:
+    if len(taus) > 1:
+        return ("the oscillators run at different rates (their taus differ in the last bits):"
+                " the input is not periodic with one period: not covered")
+    for wins in [lf.windows for lf in out] + [g.windows for g in groups] + \
+            [o.windows for o in owns]:
         for s0, win in wins:
             finite = [v for v in win if math.isfinite(v)]
             t_last = max(t_last, float(up(s0 + max(finite))))
-    # the graph at the rest of every phase (s = 0) at t_last: f_z = phi0, the same for every
+    # the graph at the rest of every phase at t_last: f_z = phi0, the same for every
     # t >= t_last (every finite window edge is done: the windows are constants there)
     graph = IntervalFunction(sysm.f, [sysm.x, sysm.t])
-    zeros = np.zeros(sysm.x.numel())
-    late = box_args(np.r_[zeros, t_last], np.r_[zeros, t_last])
+    late = box_args(np.r_[rest_lo, t_last], np.r_[rest_hi, t_last])
     lo, hi = (v.ravel() for v in to_float_bounds(graph(late)))
     if not np.all(np.isfinite(lo[n:2 * n])) or not np.all(np.isfinite(hi[n:2 * n])):
         return "the graph has no finite enclosure at s = 0"
@@ -444,25 +501,35 @@ def _model(node) -> _Model | str:
         return "the graph's y rows are not exactly 0 at z = 0"
     phi0 = (lo[n:2 * n], hi[n:2 * n])
     rest = _divide(phi0, b)
-    times = _check_times(out, groups, t_last)
+    times = _check_times(out + owns, groups, t_last)
     why = _consistent(graph, sysm.x.numel(), n, out, groups, [lf[2] for lf in dsys.leaves],
-                      times)
+                      times, owns, dsys)
     if why:
         return why
+    # rhythmic: with every window constant (t >= t_last) the oscillators' part of the input
+    # moves within sum |act| |gain| ||R|| diam(hull of the w_i) <= 2 sum |act| norm reach of
+    # its value phi0 at angle 0 (F is a convex combination of the rows w_i)
+    swing = 0.0
+    for lf in out:
+        if lf.kind == "rhythmic":
+            lo_a, hi_a = _activation(lf.windows, np.array([t_last]), np.array([t_last]))
+            on = float(max(abs(lo_a[0]), abs(hi_a[0])))
+            swing = up(swing + up(on * up(2.0 * up(lf.norm * lf.reach))))
     env = push_envelope(dsys.alpha_z, dsys.beta_z, dsys.tau)
     r0 = [(g, gy) for r, g, gy in env.pairs if r == 0]
     if not r0:
         return "no rate-0 push envelope"
     x0 = np.vstack([dsys.x0[:n], dsys.x0[n:2 * n]])
     delayed = [lf.label for lf in out if lf.t0 > 0]
-    windowed = any(lf.windows for lf in out) or bool(groups)
+    windowed = any(lf.windows for lf in out) or bool(groups) or any(o.windows for o in owns)
+    rhythmic = [lf.label for lf in out if lf.kind == "rhythmic"]
     checks = structure.checks + [
         f"critically damped: c^2 = 4 a b exactly, l = {float(lam):.6g}/s; phases "
         "s_j = e^(-r_j max(0, t - t0_j)) (r_j < l, s_j(0) = 1): the phase rows are affine "
         "in s with the constant slope -r_j, and on the graph (interval, exact zeros) "
         "f_s(t, 1) = 0 before t0_j, f_s(t, 0) = 0 from t0_j on"
         + (f" (delayed: {', '.join(delayed)})" if delayed else ""),
-        "input phi = sum_l act_l(t) (w_l (a_l/tau) R_l F_l(s_l) + c_l) + group offsets"
+        "input phi = sum_l act_l(t) (w_l (a_l/tau) R_l F_l(theta_l) + c_l) + group offsets"
         + (" (act_l: products of the smoothstep windows, enclosed on every step from "
            "their formula)" if windowed else "")
         + "; its limit phi0 enclosed over the graph (arb, t >= the last edge, s = 0); the "
@@ -471,8 +538,83 @@ def _model(node) -> _Model | str:
         "(consistency check, sampled)",
         "slopes sup ||F_l'|| proven (dmp.slope_bound, Taylor form on cells)",
         "tail: push envelope at rate 0 (exact) and the kernel integral a K s(T)/(l - r)^2"]
+    if rhythmic:
+        checks.append(f"oscillators {', '.join(rhythmic)}: angle theta0 + t / fl(tau k) (a "
+                      "clock, the Hopf form proven on the graph), one period for all; tail: "
+                      "one stepped period after the transient, deviation from the periodic "
+                      "solution by the contraction of the transformation system")
+    if owns:
+        checks.append(f"re-timed leaves {', '.join(o.label for o in owns)}: own critically "
+                      "damped systems enclosed on the same steps (nominal, rounding, "
+                      "Lipschitz part for y and z), their shared input cp phi_l + cy y_l + "
+                      "cz z_l compared with the graph (sampled); tail: exponential envelopes")
     return _Model(n, a, b, lam, x0, phi0, rest, out, (r0[0][1], r0[0][0]), checks, groups,
-                  t_last)
+                  t_last, owns, swing)
+
+
+def _rhythmic_leaf(label, leaf, w: Fraction, a: Fraction, dsys, sl, wins) -> _Leaf | str:
+    """The model of a directly driving oscillator leaf. Its rows are the Hopf form (proven
+    on the graph by `structure_checks`, casadi.is_equal): in polar coordinates ``dtheta/dt =
+    1/fl(tau k)`` exactly for every radius r > 0 and r stays > 0, so ``theta(t) = theta0 +
+    t/fl(tau k)``; the forcing reads (x1, x2)/r only (also proven there)."""
+    p = leaf.primitive
+    x1, x2 = (float(v) for v in dsys.x0[sl])
+    if not (x1 != 0.0 or x2 != 0.0):
+        return f"oscillator {label} starts at radius 0 (no angle)"
+    tau_k = float(p.tau * leaf.time_scale)  # the graph's constant (`dmp.canonical.hopf_rate`)
+    gain = w * Fraction(float(leaf.scale)) * a
+    norm = abs(gain) * rotation_norm_bound(leaf.rotation)
+    cen, wid = basis.von_mises_centres(p.n_basis)
+    cos_c, sin_c = basis.von_mises_cos_sin(cen)
+    W = np.asarray(p.weights, float)
+    R = np.asarray(leaf.rotation, float)
+    ab = p.alpha_z * p.beta_z
+    cg, cb = ab * np.asarray(p.goal, float), ab * np.asarray(leaf.offset, float)
+    Rg = fi.sum_interval(fi.mul(point(R), point(cg[None, :])), axis=1)
+    const = fi.add(fi.mul(_frac_iv(gain), Rg), fi.mul(_frac_iv(w * a), point(cb)))
+    from dmp.slope_bound import forcing_slope_bound
+
+    slope = forcing_slope_bound("rhythmic", W)
+    reach = float(_norm_rows(np.abs(W)).max())
+    return _Leaf(label, W, cen, wid, _frac_iv(gain), R, float_above(norm), Fraction(0), slope,
+                 float(p.alpha_s), 0.0, const, wins, "rhythmic", arb.atan2(arb(x2), arb(x1)),
+                 1 / Fraction(tau_k), cos_c, sin_c, reach)
+
+
+def _own_system(label, leaf, w: Fraction, a: Fraction, structure, dsys, own, rate, t0, cen,
+                wid, R, Rg, cb, wins) -> _Own | str:
+    """The model of a re-timed discrete leaf: its own system (checked on the graph) and its
+    term in the shared input."""
+    n = dsys.n_dims
+    osl, tau_l, coef = own
+    sysm = dsys.system
+    got = _shared_block(structure.own_A[label], n)
+    if got is None:
+        return f"leaf {label}'s own transformation system is not critically damped"
+    a_l, lam_l = got
+    if not rate < lam_l:
+        return f"leaf {label}'s phase is not slower than its own transformation system"
+    if ca.depends_on(sysm.f[osl], sysm.t):
+        return f"leaf {label}'s own transformation system reads the time"
+    p = leaf.primitive
+    gain = Fraction(float(leaf.scale)) * a_l
+    norm = abs(gain) * rotation_norm_bound(leaf.rotation)
+    const = fi.add(fi.mul(_frac_iv(gain), Rg), fi.mul(_frac_iv(a_l), point(cb)))
+    lf = _Leaf(label, np.asarray(p.weights, float), cen, wid, _frac_iv(gain), R,
+               float_above(norm), rate, forcing_slope(p), float(p.alpha_s), t0, const, ())
+    # its rest: the own graph's z rows at s = 0 and (y_l, z_l) = 0 are phi_l0 (t >= t0)
+    graph = IntervalFunction(sysm.f[osl.start + n:osl.stop], [sysm.x, sysm.t])
+    x = np.zeros(sysm.x.numel())
+    lo, hi = (v.ravel() for v in to_float_bounds(graph(box_args(np.r_[x, t0],
+                                                                np.r_[x, math.inf]))))
+    if not np.all(np.isfinite(lo)) or not np.all(np.isfinite(hi)):
+        return f"leaf {label}'s own system has no finite enclosure at rest"
+    b_l = lam_l * lam_l / a_l
+    rest = _divide((lo, hi), b_l)
+    c_p, c_y, c_z = (Fraction(float(v)) for v in coef)
+    x0 = np.vstack([dsys.x0[osl][:n], dsys.x0[osl][n:]])
+    return _Own(label, a_l, b_l, lam_l, x0, lf, rest, _frac_iv(w * c_p * a / a_l),
+                _frac_iv(w * c_y * a), _frac_iv(w * c_z * a), wins)
 
 
 def _phase_is_held_then_free(sysm, sl, rate: Fraction, t0: float) -> str | None:
@@ -516,31 +658,76 @@ def _check_times(leaves, groups, t_last: float) -> list:
     return sorted(times)[:12]
 
 
-def _consistent(graph, n_states, n, leaves, groups, slices, times) -> str | None:
+#: Oscillator states of the consistency check, one per CHECK_PHASES entry: exact unit
+#: vectors (cos, sin) of the angles 0, pi/2, pi, 3 pi/2.
+CHECK_ANGLES = ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))
+#: Own-system states (y_l, z_l) of the consistency check (the shared input reads them).
+CHECK_OWN = (0.25, -0.5)
+
+
+def _consistent(graph, n_states, n, leaves, groups, slices, times, owns=(),
+                dsys=None) -> str | None:
     """None if the model's input encloses values that meet the graph's at CHECK_PHASES
-    and the given times."""
+    (oscillators at CHECK_ANGLES, own systems at CHECK_OWN) and the given times; the own
+    systems' inputs phi_l are compared with their own graph rows too."""
     x = np.zeros(n_states)
+    kinds = {lf.label: lf.kind for lf in leaves}
+    labels = [lab for lab, *_ in dsys.leaves] if dsys is not None else []
+    own_sl = {lab: dsys.retimed[lab][0] for lab in dsys.retimed} if dsys is not None else {}
     for t in times:
         tt = np.array([t])
         acts = [_activation(lf.windows, tt, tt) for lf in leaves]
         gacts = [_activation(g.windows, tt, tt) for g in groups]
-        for s in CHECK_PHASES:
-            for sl in slices:
-                x[sl] = s
-            lo, hi = (v.ravel()[n:2 * n]
+        oacts = [_activation(o.windows, tt, tt) for o in owns]
+        for j, s in enumerate(CHECK_PHASES):
+            cs = CHECK_ANGLES[j % len(CHECK_ANGLES)]
+            for k, sl in enumerate(slices):
+                lab = labels[k] if labels else None
+                x[sl] = cs if kinds.get(lab) == "rhythmic" else s
+            for osl in own_sl.values():
+                x[osl.start:osl.start + n], x[osl.start + n:osl.stop] = CHECK_OWN
+            lo, hi = (v.ravel()
                       for v in to_float_bounds(graph(box_args(np.r_[x, t], np.r_[x, t]))))
-            model = _input_at(leaves, groups, [np.array([s])] * len(leaves), acts, gacts)
-            if np.any(model[0][0] > hi) or np.any(model[1][0] < lo):
+            pts = [_check_point(lf, s, cs) for lf in leaves]
+            model = _input_at(leaves, groups, pts, acts, gacts)
+            for o, ac in zip(owns, oacts, strict=True):
+                G = _own_term(o, np.array([s]), np.full((1, n), CHECK_OWN[0]),
+                              np.full((1, n), CHECK_OWN[1]))
+                model = fi.add(model, fi.mul((ac[0][:, None], ac[1][:, None]), G))
+                # its own rows: -b_l y_l - 2 l_l z_l + phi_l(s)
+                osl = own_sl[o.label]
+                own = _input_at([o.leaf], [], [np.array([s])], [point(np.ones(1))], [])
+                own = fi.add(own, fi.sub(fi.mul(_frac_iv(o.b), point(-CHECK_OWN[0])),
+                                         fi.mul(_frac_iv(2 * o.lam), point(CHECK_OWN[1]))))
+                glo, ghi = lo[osl.start + n:osl.stop], hi[osl.start + n:osl.stop]
+                if np.any(own[0][0] > ghi) or np.any(own[1][0] < glo):
+                    return (f"the graph's own system of leaf {o.label} at s = {s:g} is not "
+                            "the one modelled (-b y - 2 l z + phi_l)")
+            if np.any(model[0][0] > hi[n:2 * n]) or np.any(model[1][0] < lo[n:2 * n]):
                 return (f"the graph's input at s = {s:g}, t = {t:g} is not the one modelled "
                         "(sum act (w a R F(s) / tau + c) + group offsets)")
     return None
+
+
+def _check_point(lf: _Leaf, s: float, cs):
+    """The model's phase point of the consistency check: s, or the exact (cos, sin)."""
+    if lf.kind == "rhythmic":
+        return (point(np.array([cs[0]])), point(np.array([cs[1]])))
+    return np.array([s])
+
+
+def _own_term(o: _Own, s, y, z):
+    """Enclosure (P, n) of a re-timed leaf's shared-input term ``cp phi_l(s) + cy y + cz z``
+    at float phases s (P,) and float states y, z (P, n)."""
+    G = _input_at([o.leaf], [], [s], [point(np.ones(len(s)))], [])
+    return fi.add(fi.mul(o.cp, G), fi.add(fi.mul(o.cy, point(y)), fi.mul(o.cz, point(z))))
 
 
 def _edge(t_lo, t_hi, s0: float, a: float, b: float):
     """Enclosure (lo, hi) of the graph's edge (`dmp.combine._edge` of ``t - s0``) over
     [t_lo, t_hi] (arrays): nondecreasing in t, so its values at the two ends bound it."""
     def value(t, low):
-        d = fi.sub(fi.sub(point(t), point(s0)), point(a))  # (t - s0) - a, exact reals
+        d = _sub_exact(_sub_exact(point(t), s0), a)  # (t - s0) - a, exact reals
         if b > a:
             wdt = b - a  # the graph's constant fl(b - a)
             u = fi.mul(d, (down(1.0 / wdt), up(1.0 / wdt)))
@@ -550,6 +737,21 @@ def _edge(t_lo, t_hi, s0: float, a: float, b: float):
         # a step at a: 1 where t - s0 >= a
         return np.where(d[0] >= 0, 1.0, 0.0) if low else np.where(d[1] >= 0, 1.0, 0.0)
     return value(np.asarray(t_lo, float), True), value(np.asarray(t_hi, float), False)
+
+
+def _sub_exact(x, c: float):
+    """Enclosure of the interval x minus the float c, rounded outward only where the float
+    difference is inexact (TwoSum: in round-to-nearest, s = fl(v - c) and its error
+    ``(v - (s - bb)) + (-c - bb)``, ``bb = s - v``, are exact; error 0 means s is the exact
+    difference). A window's step edge at an exact float time then reads exactly."""
+    out = []
+    for v, go in ((np.asarray(x[0], float), down), (np.asarray(x[1], float), up)):
+        with np.errstate(invalid="ignore", over="ignore"):
+            s = v - c
+            bb = s - v
+            err = (v - (s - bb)) + (-c - bb)
+        out.append(np.where(np.isfinite(s) & (err == 0), s, go(s)))
+    return out[0], out[1]
 
 
 def _activation(windows, t_lo, t_hi):
@@ -581,40 +783,82 @@ def _phases(lf: _Leaf, h: float, K: int):
     return np.minimum(lo, hi), hi
 
 
+#: The periodic tail starts this many 1/l after the transient's end T: the free motion of
+#: the deviation from the periodic solution is then below e^-(PERIODIC_SPAN / 2) of it.
+PERIODIC_SPAN = 40
+
+
 def _pass(model: _Model, c: np.ndarray, h: float, T: float) -> InvarianceBound:
-    """The bound for one step h and horizon T (module docstring, parts 1-3 and the tail)."""
+    """The bound for one step h and transient end T (module docstring: parts 1-3, the tail,
+    the re-timed leaves and the periodic tail)."""
     n, lam, a, b = model.n, model.lam, model.a, model.b
-    K = max(1, math.ceil(T / h))
-    T = K * h
     hq = Fraction(h)
-    lamf, af, bf = (_frac_iv(v) for v in (lam, a, b))
-    # the phases: s(t_k) enclosed (held at 1 until a delayed start); s_hat_k inside step
-    # k's interval [s(t_{k+1}), s(t_k)]; the activations enclosed on every step
+    rhythmic = [lf for lf in model.leaves if lf.kind == "rhythmic"]
+    kT = max(0, math.ceil(T / h))
+    T = kT * h
+    if rhythmic:
+        span = float_above(Fraction(PERIODIC_SPAN) / lam)
+        period = _upper(2 * arb.pi() / _arb(rhythmic[0].omega))
+        K = max(1, math.ceil((T + span + period) / h))
+        kS = math.floor((T + span) / h)  # the stepped period: steps kS..K-1
+    else:
+        K = max(1, kT)
+        kS = K
+    kT = min(kT, K)
     tk = np.arange(K + 1) * h  # exact: h dyadic
-    s_hi, s_hat, half = [], [], []
-    for lf in model.leaves:
-        lo_k, hi_k = _phases(lf, h, K)
-        s_hi.append(hi_k)
-        mid = np.minimum(np.maximum(0.5 * (lo_k[1:] + hi_k[:-1]), lo_k[1:]), hi_k[:-1])
-        s_hat.append(mid)
-        half.append(np.maximum(fi.sub(point(hi_k[:-1]), point(mid))[1],
-                               fi.sub(point(mid), point(lo_k[1:]))[1]))
-    act = [_activation(lf.windows, tk[:-1], tk[1:]) for lf in model.leaves]
-    gact = [_activation(g.windows, tk[:-1], tk[1:]) for g in model.groups]
-    act_hat = [np.minimum(np.maximum(0.5 * (lo + hi), lo), hi) for lo, hi in act]
-    gact_hat = [np.minimum(np.maximum(0.5 * (lo + hi), lo), hi) for lo, hi in gact]
+    # every term of the shared input: an enclosure G_k (K, n) at a point of step k, how far
+    # it moves on the step (K,), its activation, and (discrete) s(t_k) from above
     terms = []
-    w_lo, w_hi = _input_at(model.leaves, model.groups, s_hat,
-                           [point(v) for v in act_hat], [point(v) for v in gact_hat],
-                           terms)  # (K, n) each
+    for lf in model.leaves:
+        if lf.kind == "rhythmic":
+            pt = _angles(lf, h, K)
+            moved = np.full(K, up(up(lf.norm * float_above(lf.slope)) *
+                                  float_above(lf.omega * hq / 2)))
+            s_hi = None
+        else:
+            s_hi, s_hat, half = _phase_points(lf, h, K)
+            pt = s_hat
+            moved = up(up(lf.norm * float_above(lf.slope)) * half)
+        terms.append((_leaf_value(lf, pt), moved, _activation(lf.windows, tk[:-1], tk[1:]),
+                      s_hi))
+    owns = []
+    for o in model.owns:
+        lf = o.leaf
+        s_hi, s_hat, half = _phase_points(lf, h, K)
+        G = _leaf_value(lf, s_hat)
+        wl = np.minimum(np.maximum(0.5 * (G[0] + G[1]), G[0]), G[1])
+        box = _norm_rows(np.maximum(fi.sub(point(G[1]), point(wl))[1],
+                                    fi.sub(point(wl), point(G[0]))[1]))
+        moved_l = up(up(lf.norm * float_above(lf.slope)) * half)
+        rsp = _respond(o.x0, wl, up(box + moved_l), o.a, o.lam, o.b, hq, K, o.rest)
+        Cy, Cz = rsp["C"][0][:-1], rsp["C"][1][:-1]
+        # sup over step k of ||y_l - Cy_k|| and ||z_l - Cz_k||: rounding, Lipschitz part and
+        # the nominal's motion on the step (|yh'| = a |zh|, |zh'| <= zacc, module docstring)
+        sup_z = up(rsp["ez"][:-1] + up(h * rsp["zacc"]))
+        dy = up(up(rsp["d_y"] + rsp["eps"]) + up(up(h * float_above(o.a)) * sup_z))
+        dz = up(up(rsp["d_z"] + rsp["epsz"]) + up(h * rsp["zacc"]))
+        term = fi.add(fi.mul(o.cp, G), fi.add(fi.mul(o.cy, point(Cy)), fi.mul(o.cz, point(Cz))))
+        cp, cy, cz = (max(abs(v[0]), abs(v[1])) for v in (o.cp, o.cy, o.cz))
+        moved = up(up(up(cp * moved_l) + up(cy * dy)) + up(cz * dz))
+        terms.append((term, moved, _activation(o.windows, tk[:-1], tk[1:]), s_hi))
+        owns.append((o, rsp, s_hi))
+    gact = [_activation(g.windows, tk[:-1], tk[1:]) for g in model.groups]
+    acc = (np.zeros((K, n)), np.zeros((K, n)))
+    hats = []
+    for G, _, (lo, hi), _ in terms:
+        ah = np.minimum(np.maximum(0.5 * (lo + hi), lo), hi)
+        hats.append(ah)
+        acc = fi.add(acc, fi.mul((ah[:, None], ah[:, None]), G))
+    gact_hat = [np.minimum(np.maximum(0.5 * (lo + hi), lo), hi) for lo, hi in gact]
+    for g, ah in zip(model.groups, gact_hat, strict=True):
+        acc = fi.add(acc, fi.mul((ah[:, None], ah[:, None]),
+                                 (g.const[0][None, :], g.const[1][None, :])))
+    w_lo, w_hi = acc
     w = np.minimum(np.maximum(0.5 * (w_lo + w_hi), w_lo), w_hi)
-    box = _norm_rows(np.maximum(fi.sub(point(w_hi), point(w))[1],
+    rho = _norm_rows(np.maximum(fi.sub(point(w_hi), point(w))[1],
                                 fi.sub(point(w), point(w_lo))[1]))
-    # |act G(s) - act_hat G(s_hat)| <= |act - act_hat| (|G(s_hat)| + n L |s - s_hat|)
-    #                                  + |act_hat| n L |s - s_hat|
-    rho = box
-    for lf, hw, (lo, hi), ah, G in zip(model.leaves, half, act, act_hat, terms, strict=True):
-        moved = up(up(lf.norm * float_above(lf.slope)) * hw)
+    # |act G - act_hat G_hat| <= |act - act_hat| (|G_hat| + moved) + |act_hat| moved
+    for (G, moved, (lo, hi), _), ah in zip(terms, hats, strict=True):
         d_act = np.maximum(fi.sub(point(hi), point(ah))[1], fi.sub(point(ah), point(lo))[1])
         size = _norm_rows(np.maximum(np.abs(G[0]), np.abs(G[1])))
         rho = up(rho + up(up(np.abs(ah) * moved) + up(d_act * up(size + moved))))
@@ -622,9 +866,132 @@ def _pass(model: _Model, c: np.ndarray, h: float, T: float) -> InvarianceBound:
         d_act = np.maximum(fi.sub(point(hi), point(ah))[1], fi.sub(point(ah), point(lo))[1])
         size = float(_norm_rows(np.maximum(np.abs(g.const[0]), np.abs(g.const[1]))[None, :])[0])
         rho = up(rho + up(d_act * size))
-    # nominal centres (floats), then the rigorous residuals of the exact step map
+    rsp = _respond(model.x0, w, rho, a, lam, b, hq, K, model.rest)
+    Ey = rsp["C"][0]
+    eps, d_y, between = rsp["eps"], rsp["d_y"], rsp["between"]
+    dist = _dist_rows(Ey, (c, c))
+    stepped = up(up(up(np.maximum(dist[:-1], dist[1:]) + d_y) + between) + eps)
+    # the state at T (index kT): nominal, rounding and Lipschitz parts (step kT - 1 holds T)
+    e_T = up(rsp["ey"][kT] + (rsp["eps"][kT - 1] if kT > 0 else 0.0))
+    z_T = up(rsp["ez"][kT] + (rsp["epsz"][kT - 1] if kT > 0 else 0.0))
+    # what is left of the decaying inputs for t >= T moves the position by at most `forced`
+    forced, rates = 0.0, []
+    t_end = np.array([T])
+    for lf, (_, _, _, s_hi) in zip(model.leaves, terms, strict=False):
+        if lf.kind == "rhythmic":
+            continue
+        lo, hi = _activation(lf.windows, t_end, t_end)
+        on = float(max(abs(lo[0]), abs(hi[0])))
+        rates.append(lf.rate)
+        if on == 0.0:
+            continue
+        s_T = float(s_hi[kT])
+        slope = min(float_above(lf.slope), _slope_near_zero(lf, s_T))
+        k_tail = up(up(up(lf.norm * slope) * s_T) * on)
+        forced = up(forced + up(k_tail * float_above(a / (lam - lf.rate) ** 2)))
+    for o, orsp, s_hi in owns:
+        q, mu = _own_envelope(o, orsp, s_hi, kT)
+        rates.append(mu)
+        lo, hi = _activation(o.windows, t_end, t_end)
+        on = float(max(abs(lo[0]), abs(hi[0])))
+        forced = up(forced + up(up(on * q) * float_above(a / (lam - mu) ** 2)))
+    g_y, g_all = (float_above(v) for v in model.push)
+    rest = float(_dist_rows(np.zeros((1, n)), _shift(model.rest, c))[0])
+    if rhythmic:
+        # periodic tail: y = y_per + free(x(T) - x_per(T)) + xi for t >= T (docstring)
+        lamf = float_above(lam)
+        pT = up(lamf * e_T)
+        qT = up(up(float_above(a) * z_T) + pT)
+        d_T = up(up(math.sqrt(up(up(pT * pT) + up(qT * qT)))) +
+                 up(float_above(2 * a / lam) * model.swing))
+        decay = _upper((-_arb(lam * (Fraction(kS) * hq - Fraction(T))) / 2).exp())
+        free = up(up(decay * d_T) / down(float(_frac_iv(lam)[0])))
+        excess = up(2.0 * up(free + forced))
+        tail = up(float(stepped[kS:].max()) + excess)
+    else:
+        tail = up(up(rest + up(up(g_y * e_T) + up(g_all * z_T))) + forced)
+        excess = up(tail - rest)
+    bound = max(float(stepped.max()), float(tail))
+    if not math.isfinite(bound):
+        raise BeyondRange("the position bound is beyond the float range")
+    parts = {"stepped": float(stepped.max()), "tail": float(tail), "excess": float(excess),
+             "lipschitz": float(eps.max()), "rounding": float(d_y),
+             "between": float(between.max()), "rest": float(rest),
+             "nominal": float(np.max(np.linalg.norm(Ey - c, axis=1))),
+             "rates": rates, "end": K * h}
+    checks = [f"stepped on [0, {K * h:.6g}] s with h = {h:.6g} s ({K} steps): exact step map "
+              "(arb), float residuals enclosed, Lipschitz part by the positive kernel, "
+              "between samples by the interpolation error"
+              + (f"; transient to T = {T:.6g} s, the period stepped from {kS * h:.6g} s"
+                 if rhythmic else "")]
+    return InvarianceBound(Fraction(up(bound)), T, h, c, checks, parts)
+
+
+def _own_envelope(o: _Own, rsp: dict, s_hi, kT: int):
+    """(Q, mu): ``||cp (phi_l - phi_l0) + cy (y_l - y_l*) + cz z_l|| <= Q e^{-mu (t - T)}``
+    for t >= T (module docstring, re-timed leaves), from the own state enclosed at T."""
+    lf = o.leaf
+    lam, a = o.lam, o.a
+    mu = min(lf.rate, lam / 4)  # < l_l / 2: both kernels below integrate
+    e = up(rsp["ey"][kT] + (rsp["eps"][kT - 1] if kT > 0 else 0.0))
+    z = up(rsp["ez"][kT] + (rsp["epsz"][kT - 1] if kT > 0 else 0.0))
+    lamf = float_above(lam)
+    p = up(lamf * e)
+    q = up(up(float_above(a) * z) + p)
+    N0 = up(math.sqrt(up(up(p * p) + up(q * q))))  # ||x_l(T) - x_l*|| in its T-metric
+    s_T = float(s_hi[kT])
+    slope = min(float_above(lf.slope), _slope_near_zero(lf, s_T))
+    Kf = up(up(lf.norm * slope) * s_T)  # ||phi_l - phi_l0|| <= Kf e^{-r (t - T)}
+    inv_l = up(1.0 / down(float(_frac_iv(lam)[0])))
+    inv_a = up(1.0 / down(float(_frac_iv(a)[0])))
+    A_y = up(up(N0 * inv_l) + up(Kf * float_above(a / (lam - mu) ** 2)))
+    A_z = up(up(up(up(math.sqrt(2.0)) * N0) * inv_a) + up(Kf * float_above(1 / (lam / 2 - mu))))
+    cp, cy, cz = (max(abs(v[0]), abs(v[1])) for v in (o.cp, o.cy, o.cz))
+    return up(up(up(cp * Kf) + up(cy * A_y)) + up(cz * A_z)), mu
+
+
+def _phase_points(lf: _Leaf, h: float, K: int):
+    """s(t_k) from above (K + 1,), a point s_hat_k inside step k's phase interval
+    ``[s(t_{k+1}), s(t_k)]`` and an upper bound of its distance to either end (K,)."""
+    lo_k, hi_k = _phases(lf, h, K)
+    mid = np.minimum(np.maximum(0.5 * (lo_k[1:] + hi_k[:-1]), lo_k[1:]), hi_k[:-1])
+    half = np.maximum(fi.sub(point(hi_k[:-1]), point(mid))[1],
+                      fi.sub(point(mid), point(lo_k[1:]))[1])
+    return hi_k, mid, half
+
+
+def _angles(lf: _Leaf, h: float, K: int):
+    """Enclosures (cos, sin) of the angles ``theta0 + omega h (k + 1/2)``, k < K, each an
+    interval (K,): arb at block starts times a table of the block's offsets."""
+    B = max(1, int(math.isqrt(K)))
+    wh = _arb(lf.omega * Fraction(h))
+    base = lf.theta0 + wh / 2
+    big = [base + wh * (B * m) for m in range(K // B + 1)]
+    small = [wh * j for j in range(B)]
+    bc, bs = (np.array([_iv(f(v)) for v in big]) for f in (arb.cos, arb.sin))
+    sc, ss = (np.array([_iv(f(v)) for v in small]) for f in (arb.cos, arb.sin))
+    BC, BS = (bc[:, None, 0], bc[:, None, 1]), (bs[:, None, 0], bs[:, None, 1])
+    SC, SS = (sc[None, :, 0], sc[None, :, 1]), (ss[None, :, 0], ss[None, :, 1])
+    cos = fi.sub(fi.mul(BC, SC), fi.mul(BS, SS))  # cos(A + s) = cA cs - sA ss
+    sin = fi.add(fi.mul(BS, SC), fi.mul(BC, SS))
+    out = []
+    for iv in (cos, sin):
+        lo, hi = (np.clip(v.ravel()[:K], -1.0, 1.0) for v in iv)
+        out.append((lo, hi))
+    return tuple(out)
+
+
+def _respond(x0, w, rho, a: Fraction, lam: Fraction, b: Fraction, hq: Fraction, K: int,
+             rest):
+    """The response of ``x' = A1 x + e2 phi^T`` from x0 to an input within rho_k of the
+    piecewise constant w_k (module docstring, parts 1-3): the float nominal C (2, K + 1,
+    n), its rounding error (d_y, d_z), the Lipschitz parts of y and z at any time of step
+    k (eps, epsz), ``||yh_k - y*||`` and ``||zh_k||`` from above (ey, ez), the bound zacc
+    of ``||zh'||`` on step k and the between-samples term."""
+    h = float(hq)
+    lamf, af, bf = (_frac_iv(v) for v in (lam, a, b))
     E, g = _step_map(a, lam, hq)
-    C = _nominal(model.x0, w, lam, a, hq)
+    C = _nominal(x0, w, lam, a, hq)
     Ey, Ez = C[0], C[1]  # (K + 1, n)
     ry, rz = (fi.sub(fi.add(fi.add(fi.mul(E[2 * r], point(Ey[:-1])),
                                    fi.mul(E[2 * r + 1], point(Ez[:-1]))),
@@ -636,73 +1003,50 @@ def _pass(model: _Model, c: np.ndarray, h: float, T: float) -> InvarianceBound:
     d_max = up(float(res.max()) / down(1.0 - contraction))
     d_y = up(d_max / down(float(lamf[0])))  # |y| = |p| / l
     d_z = up(up(up(math.sqrt(2.0)) * d_max) / down(float(af[0])))  # |z| <= (|p| + |q|) / a
-    # the Lipschitz part: convolution of max(rho_{j-1}, rho_j) with the position kernel
+    # the Lipschitz part: convolution of max(rho_{j-1}, rho_j) with the kernels
     M = math.ceil(KERNEL_SPAN / (float(lam) * h))
     ky, kz, ky_tail, kz_tail = _kernels(a, lam, hq, M)
     rho_bar = np.maximum(rho, np.r_[0.0, rho[:-1]])
     rho_max = float(rho.max())
-    conv = np.convolve(rho_bar, ky)[:K]  # nonnegative terms: relative error < (M + 2) u
-    eps = up(conv * (1.0 + 2.0 * (M + 3) * _U))
-    eps = np.where(np.arange(K) >= M, up(eps + up(rho_max * ky_tail)), eps)
-    tail_rho = rho[::-1][:M]
-    zeta_T = up(up(fi.sum_upper(up(tail_rho * kz[:len(tail_rho)]))) * (1 + 4 * _U)
-                + up(rho_max * kz_tail))
+    late = np.arange(K) >= M
+    eps = up(np.convolve(rho_bar, ky)[:K] * (1.0 + 2.0 * (M + 3) * _U))
+    eps = np.where(late, up(eps + up(rho_max * ky_tail)), eps)
+    epsz = up(np.convolve(rho_bar, kz)[:K] * (1.0 + 2.0 * (M + 3) * _U))
+    epsz = np.where(late, up(epsz + up(rho_max * kz_tail)), epsz)
     # between samples: h^2/8 sup ||yh''|| on each step. With the input constant on the
     # step, x' solves x'' = A1 x', so zh'(t_k + u) = E21(u) yh'_k + E22(u) zh'_k and
-    # ||yh''|| = a ||zh'|| <= a (b h a ||zh_k|| + ||zh'_k||), zh'_k = -b yh_k - 2 l zh_k + w_k
-    ey = up(_dist_rows(Ey, model.rest) + d_y)  # ||yh_k - y*||
+    # ||zh'|| <= b h a ||zh_k|| + ||zh'_k|| (=: zacc), ||yh''|| = a ||zh'||,
+    # zh'_k = -b yh_k - 2 l zh_k + w_k
+    ey = up(_dist_rows(Ey, rest) + d_y)  # ||yh_k - y*||
     ez = up(_norm_rows(np.abs(Ez)) + d_z)  # ||zh_k||
     bf2 = _frac_iv(2 * lam)
     dz = fi.add(fi.sub(point(w), fi.mul(bf, point(Ey[:-1]))), fi.mul(bf2, point(-Ez[:-1])))
     dz_norm = up(_norm_rows(np.maximum(np.abs(dz[0]), np.abs(dz[1]))) +
                  up(up(float(bf[1]) * d_y) + up(float(bf2[1]) * d_z)))
-    acc = up(float(af[1]) * up(up(float_above(b * hq * a) * ez[:-1]) + dz_norm))
-    between = up(float_above(hq * hq / 8) * acc)
-    dist = _dist_rows(Ey, (c, c))
-    stepped = up(up(up(np.maximum(dist[:-1], dist[1:]) + d_y) + between) + eps)
-    # the tail t >= T
-    e_T = up(ey[-1] + eps[-1])
-    z_T = up(ez[-1] + zeta_T)
-    g_y, g_all = (float_above(v) for v in model.push)
-    forced = 0.0
-    t_end = np.array([T])
-    for lf, hi_k in zip(model.leaves, s_hi, strict=True):
-        # t >= T >= t_last: the activation is constant, the phase e^{-r (t - T)} s(T)
-        lo, hi = _activation(lf.windows, t_end, t_end)
-        on = float(max(abs(lo[0]), abs(hi[0])))
-        if on == 0.0:
-            continue
-        s_T = float(hi_k[-1])
-        slope = min(float_above(lf.slope), _slope_near_zero(lf, s_T))
-        k_tail = up(up(up(lf.norm * slope) * s_T) * on)
-        forced = up(forced + up(k_tail * float_above(a / (lam - lf.rate) ** 2)))
-    rest = float(_dist_rows(np.zeros((1, n)), _shift(model.rest, c))[0])
-    tail = up(up(rest + up(up(g_y * e_T) + up(g_all * z_T))) + forced)
-    bound = max(float(stepped.max()), float(tail))
-    if not math.isfinite(bound):
-        raise BeyondRange("the position bound is beyond the float range")
-    parts = {"stepped": float(stepped.max()), "tail": float(tail),
-             "lipschitz": float(eps.max()), "rounding": float(d_y),
-             "between": float(between.max()), "rest": float(rest),
-             "nominal": float(np.max(np.linalg.norm(Ey - c, axis=1)))}
-    checks = [f"stepped on [0, {T:.6g}] s with h = {h:.6g} s ({K} steps): exact step map "
-              "(arb), float residuals enclosed, Lipschitz part by the positive kernel, "
-              "between samples by the interpolation error"]
-    return InvarianceBound(Fraction(up(bound)), T, h, c, checks, parts)
+    zacc = up(up(float_above(b * hq * a) * ez[:-1]) + dz_norm)
+    between = up(float_above(hq * hq / 8) * up(float(af[1]) * zacc))
+    return {"C": C, "d_y": d_y, "d_z": d_z, "eps": eps, "epsz": epsz, "ey": ey, "ez": ez,
+            "zacc": zacc, "between": between}
+
+
+def _leaf_value(lf: _Leaf, pt):
+    """Enclosure (P, n) of a leaf's ``gain R F(theta) + const`` at the points pt: phases s
+    (P,) (discrete) or angles given by (cos, sin) intervals (rhythmic)."""
+    F = _forcing_at(lf, pt)  # (P, n)
+    # (R F)_i = sum_j R_ij F_j, as an interval (P, n, n) summed over j
+    RF = fi.sum_interval(fi.mul(point(lf.rotation[None, :, :]),
+                                (F[0][:, None, :], F[1][:, None, :])), axis=2)
+    return fi.add(fi.mul(lf.gain, RF), (lf.const[0][None, :], lf.const[1][None, :]))
 
 
 def _input_at(leaves, groups, s_points, acts, gacts, terms=None):
-    """Enclosure (lo, hi), (P, n) each, of ``sum_l act_l (gain_l R_l F_l(s_l) + c_l) +
-    sum_g act_g c_g`` at the points s_points[l] (P,), activations acts[l] and gacts[g]
-    (intervals (P,)); `terms` (a list) gets each leaf's ``gain R F + c`` enclosure."""
-    P, n = len(s_points[0]), leaves[0].weights.shape[1]
+    """Enclosure (lo, hi), (P, n) each, of ``sum_l act_l (gain_l R_l F_l(theta_l) + c_l) +
+    sum_g act_g c_g`` at the points s_points[l] (`_leaf_value`), activations acts[l] and
+    gacts[g] (intervals (P,)); `terms` (a list) gets each leaf's value."""
+    P, n = len(acts[0][0]), leaves[0].weights.shape[1]
     acc = (np.zeros((P, n)), np.zeros((P, n)))
     for lf, s, ac in zip(leaves, s_points, acts, strict=True):
-        F = _forcing_at(lf, s)  # (P, n)
-        # (R F)_i = sum_j R_ij F_j, as an interval (P, n, n) summed over j
-        RF = fi.sum_interval(fi.mul(point(lf.rotation[None, :, :]),
-                                    (F[0][:, None, :], F[1][:, None, :])), axis=2)
-        G = fi.add(fi.mul(lf.gain, RF), (lf.const[0][None, :], lf.const[1][None, :]))
+        G = _leaf_value(lf, s)
         if terms is not None:
             terms.append(G)
         acc = fi.add(acc, fi.mul((ac[0][:, None], ac[1][:, None]), G))
@@ -712,15 +1056,25 @@ def _input_at(leaves, groups, s_points, acts, gacts, terms=None):
     return acc
 
 
-def _forcing_at(lf: _Leaf, s: np.ndarray):
-    """Enclosure of ``F(s) = s sum_i w_i q_i(s)`` at float points s (P,): (P, n) each.
+def _forcing_at(lf: _Leaf, s):
+    """Enclosure of the forcing at P points: ``F(s) = s sum_i w_i q_i(s)`` at float phases
+    s (P,) (discrete), or ``sum_i w_i q_i(theta)`` at angles given by (cos, sin) interval
+    pairs (rhythmic; ``a_i = h_i (C_i cos + S_i sin - 1)`` with the graph's float C_i, S_i);
+    (P, n) each.
 
     ``q_i = e^{x_i} / sum_j e^{x_j}`` with ``x_i = a_i - max_j hi(a_j)`` (every exact
     ``x_i <= 0``, and q is unchanged). A basis with ``hi(x_i) < -CUT`` gets
     ``e^{x_i} in [0, e^-CUT]`` without an exponential: most of them, at every point.
     """
-    d = fi.sub(point(s[:, None]), point(lf.centres[None, :]))
-    ex = fi.mul(point(-lf.widths[None, :]), fi.sq(d))
+    if lf.kind == "rhythmic":
+        cs, sn = s
+        C, S = point(lf.cos_c[None, :]), point(lf.sin_c[None, :])
+        proj = fi.add(fi.mul(C, (cs[0][:, None], cs[1][:, None])),
+                      fi.mul(S, (sn[0][:, None], sn[1][:, None])))
+        ex = fi.mul(point(lf.widths[None, :]), fi.sub(proj, point(1.0)))
+    else:
+        d = fi.sub(point(s[:, None]), point(lf.centres[None, :]))
+        ex = fi.mul(point(-lf.widths[None, :]), fi.sq(d))
     x = fi.sub(ex, point(ex[1].max(axis=1, keepdims=True)))
     live = x[1] >= -CUT
     e_lo, e_hi = np.zeros(live.shape), np.full(live.shape, _EXP_CUT)
@@ -738,6 +1092,8 @@ def _forcing_at(lf: _Leaf, s: np.ndarray):
     with np.errstate(divide="ignore", invalid="ignore"):
         cand = np.stack([num[0] / den[0], num[0] / den[1], num[1] / den[0], num[1] / den[1]])
     ratio = (down(cand.min(axis=0)), up(cand.max(axis=0)))
+    if lf.kind == "rhythmic":
+        return ratio
     return fi.mul(point(s[:, None]), ratio)
 
 

@@ -139,21 +139,15 @@ def test_given_step_and_horizon_are_used_and_stay_sound(letters):
     assert float(got.bound) >= _sampled_max(p, p.goal, 1.5 * p.tau)
 
 
-@pytest.mark.parametrize("case", ["rhythmic", "retimed", "retimed in a sequence", "damping",
-                                  "centre", "not a node"])
+@pytest.mark.parametrize("case", ["rhythmic re-timed", "damping", "centre", "not a node"])
 def test_unsupported_inputs_get_the_reason(letters, case):
-    A, B = letters["A"], letters["B"]
+    # (rhythmic and re-timed discrete leaves are covered: tests/test_position_bound_rhythmic.py)
+    A = letters["A"]
     node, want, kw = None, None, {}
-    if case == "rhythmic":
-        node, want = load_primitive(LIB / "circle.json"), "rhythmic"
-    elif case == "retimed":
-        node, want = dmp.parallel([A, B.modulate(time_scale=2.0)], [0.5, 0.5]), "re-timed"
-    elif case == "retimed in a sequence":
-        # as the chart node of tests/orientation's two-tilt sequence (its first leaf is
-        # re-learned at tau 3.6 against 3.0): a re-timed leaf in a sequence
-        node = dmp.sequence([A.modulate(time_scale=1.2), B], [0.0, 1.0],
-                            [[0, 0, 1, 1.5], [1, 1.5, np.inf, np.inf]])
-        want = "re-timed"
+    if case == "rhythmic re-timed":
+        circle = load_primitive(LIB / "circle.json")
+        node = dmp.parallel([circle, circle.modulate(time_scale=2.0)], [0.5, 0.5])
+        want = "rhythmic and re-timed"
     elif case == "damping":
         node, want = dataclasses.replace(A, beta_z=20.0), "critically damped"
     elif case == "centre":
