@@ -6,11 +6,12 @@ for all t >= 0, the forward invariance of a geodesic ball. `position_bound` prov
 radius for the ODE solution of ``dmp.compose.build(node)`` started at its own ``x0``.
 
 Scope: a discrete leaf (a `Primitive` or `Modulated`, any n, scale, rotation, time scale),
-or a parallel / sequence tree of discrete leaves that share one tau (no re-timed leaf),
-with delayed starts, sequence windows, children's and groups' time offsets and group
-offsets, and the critically damped transformation system (``c^2 = 4 a b`` exactly on the
-graph's Jacobian). Anything else gets the reason (a re-timed leaf, `dmp.compose.retiming`,
-runs its own transformation system: not covered).
+an oscillator leaf, or a parallel / sequence tree of such leaves, with delayed starts,
+sequence windows, children's and groups' time offsets and group offsets, and the
+critically damped transformation system (``c^2 = 4 a b`` exactly on the graph's
+Jacobian); discrete leaves may be re-timed (`dmp.compose.retiming`: their own
+transformation system). Not covered, with the reason: a re-timed oscillator, oscillators
+whose taus differ (in the last bits), other damping.
 
 The argument
 ------------
@@ -91,6 +92,63 @@ is set so that the Lipschitz part is about `tolerance` of the largest distance a
 that the tail is (the bound is sound for any h <= 1/(4 l) and any T; these only make it
 tight).
 
+Oscillator leaves. `structure_checks` proves that an oscillator's rows are the Hopf form
+of `dmp.canonical.hopf_rate` (casadi.is_equal) and that nothing else reads its state but
+through ``(x1, x2)/r``. In polar coordinates ``dtheta/dt = 1/fl(tau k)`` =: omega for every
+r > 0 and ``dr/dt = r (g - r^2)`` keeps r > 0 (checked: the start is not the origin), so
+the forcing sees the clock ``theta(t) = theta0 + omega t`` exactly, theta0 the arb atan2
+of the float start state, whatever the radius does (on the cycle or not). Its term is
+``act (gain R F(theta) + c)`` with ``F = sum_i w_i q_i(theta)``, ``q`` the softmax of
+``h_i (C_i cos theta + S_i sin theta - 1)`` (the graph's float C_i, S_i, h_i), enclosed at
+``theta_hat_k = theta0 + omega h (k + 1/2)`` (cos and sin from arb at block starts times
+a table of offsets); on step k ``|theta - theta_hat_k| <= omega h / 2``, so it moves by at
+most ``norm L_theta omega h / 2`` (``L_theta = sup ||dF/dtheta||``, `dmp.slope_bound`):
+parts 1-3 apply unchanged. The limit input is read from the graph with every discrete
+phase at 0, every own system (below) at its rest and every oscillator at angle 0; call it
+phi0, ``y* = phi0 / b``. For t >= t_last the oscillators' part moves within
+``swing = 2 sum |act| norm max_i ||w_i||`` of it (F lies in the hull of the w_i).
+
+Periodic tail (some oscillator; all share omega, else refused). Let T >= t_last (every
+window constant), ``P = 2 pi / omega``. For t >= T write ``phi = phi_per + r`` with
+``phi_per`` the input at discrete phases 0 and own systems at rest (P-periodic: act and
+the group offsets are constant, every oscillator term is a function of theta) and r what
+is left of the discrete and re-timed leaves, ``||r(t)|| <= sum Q_l e^{-mu_l (t - T)}``.
+Then ``x = x_per + e^{A1 (t - T)} (x(T) - x_per(T)) + xi`` with x_per the periodic solution
+for phi_per and xi the response to r from 0 at T: ``||xi_y|| <= sum a Q_l / (l - mu_l)^2
+=: forced`` (positive kernel). In ``p = l y, q = a z + l y`` (the metric of part 1,
+``|e^{A1 t}|_T <= e^{-l t/2}``) ``||x(T) - x*||_T <= ||(l e_T, a z_T + l e_T)||`` from the
+enclosure at T and ``||x_per - x*||_T <= int_0^inf a e^{-l u/2} du swing = 2 a swing / l``
+(x* = (y*, 0), the rest for phi0); with T' = T + PERIODIC_SPAN/l rounded down to the
+grid, the free term's y is at most ``free = e^{-l (T' - T)/2} d_T / l`` for t >= T'. Since
+y_per is P-periodic, for s >= T' with s' in [T', T' + P], s' = s mod P:
+``||y(s) - c|| <= ||y_per(s') - c|| + free + forced <= ||y(s') - c|| + 2 (free + forced)``.
+So the stepped part runs on [0, T' + P_up] (P_up an arb upper bound of P: the stepped
+window holds a full period) and
+
+    sup_t ||y(t) - c|| <= max( max_k [step k], max_{k >= T'/h} [step k] + 2 (free + forced) ).
+
+Re-timed discrete leaves. `structure_checks` proves the leaf's own block constant and
+equal to the proven system at its tau_l (``A_l``, critically damped, checked here), that
+it reads only its own state and phase, and that the shared system reads it linearly. Its
+own system ``x_l' = A_l x_l + e2 phi_l(s)^T``, ``phi_l = p_l / tau_l`` (a discrete leaf's
+input, no windows, compared with the own graph rows at sampled phases), is enclosed on the
+same steps by parts 1-2 (float nominal C_l, rounding d, Lipschitz parts of y and z by the
+kernels k_y and |k_z|). On step k: ``||y_l - C_l,y,k|| <= d_y + eps_k + h a_l (||zh_k|| +
+h zacc_k)`` and ``||z_l - C_l,z,k|| <= d_z + epsz_k + h zacc_k`` (zacc the bound of
+``||zh'||`` on the step of part 3). Its term in the shared input is ``act (cp phi_l + cy
+y_l + cz z_l)``, ``cp = w c_p a / a_l``, ``cy = w c_y a``, ``cz = w c_z a`` (the graph's
+float coefficients, compared with the graph at sampled states): enclosed at
+``(s_hat_k, C_l,k)``, it moves on the step by at most ``|cp| norm_l L half_k + |cy| dy_k +
+|cz| dz_k``, which is all parts 1-3 need. Its rest ``y_l* = phi_l0 / b_l`` is read from the
+own graph (s = 0). For t >= T (own state enclosed: ``N0 = ||x_l(T) - x_l*||_T`` in its own
+metric) and ``mu = min(r_l, l_l/4) < l_l/2``: the free part is ``<= N0 e^{-l_l (t-T)/2}/l_l``
+(y) and ``sqrt(2) N0 e^{...}/a_l`` (z); the input left, ``||phi_l - phi_l0|| <= K_f
+e^{-r_l (t-T)}`` (``K_f = norm L s_l(T)``, F(0) = 0), moves y_l by at most ``a_l K_f
+e^{-mu (t-T)} / (l_l - mu)^2`` (positive kernel) and z_l by ``K_f e^{-mu (t-T)} / (l_l/2 -
+mu)`` (``|k_z(u)| = |1 - l u| e^{-l u} <= e^{-l u/2}``). So the term's deviation from its
+limit is at most ``Q e^{-mu (t - T)}``, ``Q = |act| (|cp| K_f + |cy| A_y + |cz| A_z)``,
+and adds ``a Q / (l - mu)^2`` to ``forced`` (both tails).
+
 Why this way: a plain interval (or arb) propagation of the 2 x 2 step wraps, and with the
 Jordan block of critical damping the entrywise |E| has spectral radius ``e^{-l h} (1 +
 sqrt(2) l h) > 1``: enclosures grow exponentially. Separating a float centre with a
@@ -100,6 +158,8 @@ number), leaves one loss that matters, about ``|scale| a^2 L r h s(t) / (2 l^2)`
 t (a = 1/tau), linear in h.
 
 Weak points: the leaves' constants and the windows are the construction's formulas
+(for oscillators and own systems too: the forcing form, omega read from the Hopf form's
+tau, the re-timing coefficients)
 (compared with the graph at sampled (t, s) only), and the windows' constancy after t_last
 is read from their formula, not from the graph; a hard switch inside a step costs that
 step a jump of the whole leaf input (small: one step's kernel mass). The Lipschitz part
@@ -291,7 +351,7 @@ def position_bound(node, centre=None, horizon: float | None = None, *,
 
     Parameters
     ----------
-    node : Primitive, Modulated, Parallel or Sequence (of discrete leaves sharing one tau)
+    node : Primitive, Modulated, Parallel or Sequence (scope: module docstring)
     centre : array_like, shape (n,), optional
         Default: the plan's goal (`dmp.runner.plan_goal`), where it comes to rest.
     horizon : float, optional
@@ -572,9 +632,7 @@ def _rhythmic_leaf(label, leaf, w: Fraction, a: Fraction, dsys, sl, wins) -> _Le
     cg, cb = ab * np.asarray(p.goal, float), ab * np.asarray(leaf.offset, float)
     Rg = fi.sum_interval(fi.mul(point(R), point(cg[None, :])), axis=1)
     const = fi.add(fi.mul(_frac_iv(gain), Rg), fi.mul(_frac_iv(w * a), point(cb)))
-    from dmp.slope_bound import forcing_slope_bound
-
-    slope = forcing_slope_bound("rhythmic", W)
+    slope = forcing_slope(p)  # `dmp.slope_bound.forcing_slope_bound`, cached by content
     reach = float(_norm_rows(np.abs(W)).max())
     return _Leaf(label, W, cen, wid, _frac_iv(gain), R, float_above(norm), Fraction(0), slope,
                  float(p.alpha_s), 0.0, const, wins, "rhythmic", arb.atan2(arb(x2), arb(x1)),
