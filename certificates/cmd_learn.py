@@ -1,9 +1,11 @@
-"""`cdmp learn DEMO --kind discrete|rhythmic -o PRIM.json`: imitation learning."""
+"""`cdmp learn DEMO --kind discrete|rhythmic|orientation|pose -o PRIM.json`: imitation learning."""
 
 from __future__ import annotations
 
+import sys
+
 import dmp
-from certificates.errors import InputError
+from certificates.errors import InputError, warning_line
 from dmp.io import demo_dims, load_demo, save_primitive
 
 NAME = "learn"
@@ -78,7 +80,8 @@ def _learn_orientation(args) -> int:
     from dmp.orientation import learn_orientation, reproduction_error
     from dmp.orientation_io import load_orientation_demo, save_orientation_primitive
 
-    t, q, p = load_orientation_demo(args.demo)
+    t, q, p = load_orientation_demo(
+        args.demo, warn=lambda msg: print(warning_line(msg), file=sys.stderr))
     if args.kind == "pose" and p is None:
         raise InputError(args.demo, "", "a pose demo needs columns x, y, z (NPZ: array p)")
     p = p if args.kind == "pose" else None

@@ -22,6 +22,7 @@ turns the whole plan and its centre; an inner group's rotation would need anothe
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,7 +30,7 @@ import numpy as np
 
 import dmp
 from certificates import validate as v
-from certificates.errors import InputError
+from certificates.errors import InputError, warning_line
 from certificates.output import file_sha256
 from contraction.errors import PreconditionError
 from dmp import quaternion as qt
@@ -133,7 +134,8 @@ def _primitives(src, base: Path, block, params, sources: dict) -> dict:
             file = base / v.string(src, f"{f}.demo", entry["demo"])
             if not file.is_file():
                 raise InputError(src, f"{f}.demo", f"file not found: {file}")
-            t, q, p = load_orientation_demo(file)
+            t, q, p = load_orientation_demo(  # said once on stderr, as a bad value is
+                file, warn=lambda msg: print(warning_line(msg), file=sys.stderr))
             if kind == "pose" and p is None:
                 raise InputError(src, f"{f}.demo", f"{file} has no positions: a pose demo "
                                  "needs columns x, y, z (or the NPZ array p)")

@@ -261,10 +261,11 @@ def _push_row(rep, spec) -> None:
     from dmp.envelope import push_envelope
     from dmp.phase_envelope import phase_envelope
 
+    plan = spec.plan if spec.orientation is None else spec.plan.chart_node()
     try:
-        d = build(spec.plan)
+        d = build(plan)
         env = push_envelope(d.alpha_z, d.beta_z, d.tau, dt=spec.dt)
-        phase = phase_envelope(spec.plan)
+        phase = phase_envelope(plan)
     except (InputError, ValueError) as err:
         rep.notes.append(f"No push envelope: {_first_line(err)}")
         return
@@ -374,6 +375,12 @@ def _region_lines(doc, problem, is_dmp) -> list:
 
 def _dmp_region_lines(doc) -> list:
     out, seen = ["transformation system (y, z): all of R^n (linear)"], set()
+    so3 = (doc.get("region") or {}).get("so3")
+    if isinstance(so3, dict):  # issue #16: where the chart, and so the claim, holds
+        c = ", ".join(f"{float(x):.6g}" for x in so3["centre"])
+        out.insert(0, f"orientation: the geodesic ball of {float(so3['geodesic_radius']):.6g} "
+                      f"rad around [{c}] (w, x, y, z), proven forward invariant; the chart "
+                      "(y, z) is the rotation vector to that centre (and a pose's positions)")
     for node in all_nodes(doc):
         reg, label = node.get("region") or {}, (node.get("extra") or {}).get("label")
         if not label or label in seen:

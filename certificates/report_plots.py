@@ -174,8 +174,9 @@ def dmp_figures(spec_path, tree_nodes, rate, cond, progress=None) -> tuple[list[
     from dmp.integrate import default_duration, rollout
 
     spec = load_dmp_spec(spec_path)
-    dsys = build(spec.plan)
-    t_end = spec.t_end or default_duration(spec.plan)
+    plan = spec.plan if spec.orientation is None else spec.plan.chart_node()
+    dsys = build(plan)
+    t_end = spec.t_end or default_duration(plan)
     dt = max(spec.dt, t_end / MAX_STEPS)
     total = N_PERTURBED + 1
     _tick(progress, 0, total, "rollout")
@@ -189,7 +190,11 @@ def dmp_figures(spec_path, tree_nodes, rate, cond, progress=None) -> tuple[list[
         runs.append(rollout(dataclasses.replace(dsys, x0=x0), dt, t_end))
     _tick(progress, total, total, "figures")
     rhythmic = [lf for lf in dsys.leaves if lf[1].primitive.kind == "rhythmic"]
-    figs = [movement_figure(nominal), perturbed_figure(nominal, runs)]
+    if spec.orientation is None:
+        figs = [movement_figure(nominal), perturbed_figure(nominal, runs)]
+    else:  # issue #16: read as orientations; the perturbations act on the chart
+        figs = [orientation_movement_figure(spec, nominal, tree_nodes),
+                perturbed_figure(nominal, runs)]
     what = ("the Euclidean distance of the full state (y, z and every canonical state) of each "
             "perturbed rollout from the nominal rollout")
     if rhythmic:
@@ -271,6 +276,31 @@ def movement_figure(traj) -> Figure:
                   "The certified composition rolled out from its own initial state: the path "
                   "(start: circle, end of the rollout: diamond) and each position coordinate "
                   "over time.", _png(fig))
+
+
+def orientation_movement_figure(spec, nominal, tree_nodes) -> Figure:
+    """An orientation or pose plan's nominal movement on SO(3): the rotation vector to the
+    chart centre and its angle against the certified ball, the body frames along the way,
+    and a pose's positions."""
+    from dmp.orientation import on_so3
+    from dmp.plot_orientation import orientation_figure
+
+    radius = None
+    root = tree_nodes[0] if tree_nodes else {}
+    so3 = (root.get("region") or {}).get("so3") if isinstance(root, dict) else None
+    if isinstance(so3, dict) and isinstance(so3.get("geodesic_radius"), int | float):
+        radius = float(so3["geodesic_radius"])
+    traj = on_so3(spec.plan, nominal.t, nominal.y, nominal.yd)
+    fig = orientation_figure(traj, title="rolled-out " + ("pose" if traj.p is not None
+                                                          else "orientation"), radius=radius)
+    return Figure("movement", "rolled-out movement on SO(3)",
+                  "The certified plan rolled out from its own initial state. Left: the "
+                  "rotation vector v = Log(R R_c^T) to the chart centre R_c (axis times "
+                  "angle, rad) and its norm, the geodesic angle to R_c, below the certified "
+                  "ball's radius (dashed): the proof says the angle never reaches it. "
+                  "Middle: the body frame (x red, y green, z blue) at evenly spaced times" +
+                  (" on the tool path. Right: the positions." if traj.p is not None else
+                   ", placed along a line by time."), _png(fig))
 
 
 def _marker_legend():

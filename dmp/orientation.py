@@ -318,8 +318,8 @@ def rollout_orientation(node, dt: float = 1e-3, t_end: float | None = None,
     from dmp.run import UncertifiedError, UncertifiedWarning, rollout
 
     node = as_orientation_node(node, "dmp.orientation.rollout_orientation")
-    if radius is not None and not 0 < radius < math.pi:
-        raise ValueError(f"radius must lie in (0, pi), got {radius!r}")
+    if radius is not None and not radius > 0:  # a radius of pi or more: not certified
+        raise ValueError(f"radius must be > 0, got {radius!r}")
     cert = orientation_certificate(node, radius, options)
     if cert.certified:
         ball = cert.region["so3"]["geodesic_radius"]

@@ -5,8 +5,10 @@ An orientation node is certified when (1) its chart node, the positional DMP on
 unchanged: the dynamics are a positional DMP's), and (2) the motion provably stays in a
 geodesic ball ``B(R_c, rho)`` with ``rho < pi``, where the chart is a diffeomorphism and
 ||v|| is the geodesic distance to R_c. (2) is `invariance_bound`: the validated enclosure
-of the chart motion by `dmp.invariance.position_bound` where it applies (discrete leaves
-and parallel trees at one tau; within about 0.5 % of the motion), else `kernel_bound`:
+of the chart motion by `dmp.invariance.position_bound` where it applies (discrete and
+rhythmic leaves, re-timed discrete leaves, in parallel and sequence trees; within about
+0.5 % of the motion), else `kernel_bound` (re-timed oscillators, oscillators of different
+periods):
 with the deviation
 ``e = v - g`` from the chart goal g, ``e(t) = [Phi(t) e(0)]_v + int_0^t h(t - x) a P F(x) dx``
 for the critically damped system, with its positive kernel h of integral
@@ -252,17 +254,21 @@ def _label(node) -> str:
     return (prim.name if prim is not None else "") or "orientation"
 
 
+#: Certificates by what they are about (the chart tree's content, the centre, the radius,
+#: the options), so that rolling out one primitive again re-uses its proof.
 _memo: dict = {}
+_MEMO_SIZE = 64
 
 
 def orientation_certificate(node, radius=None, options=None) -> Certificate:
-    """`certify_orientation`, memoised per node object (rollouts of one node reuse it)."""
-    import weakref
+    """`certify_orientation`, memoised by content (`dmp.combine.node_key` of the chart)."""
+    from dmp.combine import node_key
 
-    key = (id(node), radius, options)
-    hit = _memo.get(key)
-    if hit is not None and hit[0]() is node:
-        return hit[1]
-    cert = certify_orientation(node, radius, options)
-    _memo[key] = (weakref.ref(node, lambda _r, k=key: _memo.pop(k, None)), cert)
-    return cert
+    node = as_orientation_node(node, "orientation_certificate")
+    key = (node_key(node.chart_node()), np.asarray(node.centre, float).tobytes(),
+           node.n_position, radius, options)
+    if key not in _memo:
+        if len(_memo) >= _MEMO_SIZE:
+            _memo.pop(next(iter(_memo)))
+        _memo[key] = certify_orientation(node, radius, options)
+    return _memo[key]

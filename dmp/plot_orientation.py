@@ -172,26 +172,21 @@ def _equal_aspect(ax3d, points):
     ax3d.set_box_aspect(span, zoom=1.15)  # 3-D axes leave a wide margin by default
 
 
-def save_orientation_plot(traj, path, *, title="", radius=None):
-    """Write a PNG of an orientation or pose movement.
+def orientation_figure(traj, *, title="", radius=None):
+    """A matplotlib Figure of an orientation or pose movement (the caller closes it).
 
     Panels, left to right: the axis-angle panel (`plot_axis_angle`), the frame trail
-    (`plot_frame_trail`, 3-D) and, for a pose, x, y, z over time. The file is written
-    atomically (`dmp.io.atomic_path`): on any failure no file, nor temporary file, is
-    left behind, and an existing file at `path` is kept.
+    (`plot_frame_trail`, 3-D) and, for a pose, x, y, z over time.
 
     Parameters
     ----------
     traj : dmp.orientation.OrientationTrajectory
         t (T,), q (T, 4), v (T, 3); p (T, 3) or None.
-    path : str or os.PathLike
     title : str
         Figure title (default: "orientation" or "pose").
     radius : float, optional
         Certified geodesic ball radius in rad, drawn on the axis-angle panel.
     """
-    from dmp.io import atomic_path
-
     pose = traj.p is not None
     n = 3 if pose else 2
     fig = plt.figure(figsize=(5.2 * n, 4.6))
@@ -221,6 +216,20 @@ def save_orientation_plot(traj, path, *, title="", radius=None):
         # once more only to find them (half the time of a save)
         fig.subplots_adjust(left=0.36 / n, right=1 - 0.1 / n, bottom=0.24, top=0.86,
                             wspace=0.4)
+    except BaseException:
+        plt.close(fig)
+        raise
+    return fig
+
+
+def save_orientation_plot(traj, path, *, title="", radius=None):
+    """Write `orientation_figure` as a PNG, atomically (`dmp.io.atomic_path`): on any
+    failure no file, nor temporary file, is left behind, and an existing file at `path`
+    is kept."""
+    from dmp.io import atomic_path
+
+    fig = orientation_figure(traj, title=title, radius=radius)
+    try:
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=110, format="png")
     finally:

@@ -55,7 +55,7 @@ def test_script_writes_the_shipped_files(tmp_path):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     mod.main(tmp_path)
-    for name in ("pose_tilt.csv", "wrist_rhythm.csv"):
+    for name in ("pose_tilt.csv", "wrist_rhythm.csv", "wrist_period.csv", "pose_polish.csv"):
         assert (tmp_path / name).read_bytes() == (DEMOS / name).read_bytes(), name
 
 

@@ -19,7 +19,8 @@ LIB = ROOT / "examples" / "library"
 def test_shipped_library_passes(capsys):
     assert main(["gate", str(LIB)]) == 0
     out = capsys.readouterr().out
-    assert "8/8 certified" in out
+    assert "11/11 certified" in out
+    assert "primitives/tool.json" in out and "plans/tool_approach_polish.yaml" in out  # poses
 
 
 @pytest.fixture
@@ -67,7 +68,7 @@ def test_gate_on_a_dask_local_cluster(lib):
                                   dashboard_address=None) as cluster:
         rows = {r.item: r.status for r in run_gate(lib, scheduler=cluster.scheduler_address)}
     assert rows[str(lib / "primitives" / "L.json")] == "missing"
-    assert sum(s == "valid" for s in rows.values()) == 7
+    assert sum(s == "valid" for s in rows.values()) == len(rows) - 1
 
 
 def test_gate_bad_input(tmp_path, capsys):
