@@ -46,7 +46,7 @@ def prims():
 @pytest.mark.parametrize("path", [
     "examples/library/primitives/polish.json",
     pytest.param("examples/library/plans/tool_approach_polish.yaml", marks=pytest.mark.slow),
-    "examples/pose/tilt_and_wrist.yaml"])
+    pytest.param("examples/pose/tilt_and_wrist.yaml", marks=pytest.mark.slow)])
 def test_shipped_orientation_examples(path):
     """The three orientation plans the kernel bound covered loosely (2.3-3x): a rhythmic
     leaf alone, a re-timed discrete leaf then a rhythmic one in a sequence, and both in

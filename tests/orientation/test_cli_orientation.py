@@ -14,7 +14,7 @@ import pytest
 from certificates.binding import seal
 from certificates.check import check_file
 from dmp import quaternion as qt
-from tests.conftest import run_cli
+from conftest import run_cli
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMOS = ROOT / "examples" / "demos"
@@ -243,7 +243,7 @@ def test_fuzzed_quaternion_demos_through_cdmp_learn_exit_0_or_2(tmp_path, capsys
     """100 mutated pose demos (bytes, cells, NaN, huge numbers, scaled quaternions, shuffled
     headers, truncation): `cdmp learn` learns or refuses each in one line, never a
     traceback."""
-    from tests.test_orientation_io import _mutate
+    from test_orientation_io import _mutate
 
     text = (DEMOS / "pose_tilt.csv").read_bytes()
     rng = np.random.default_rng(16)

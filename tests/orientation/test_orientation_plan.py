@@ -61,6 +61,7 @@ def test_a_pose_demo_is_reproduced_certified_and_moved_rigidly(demo):
         learn_orientation(t, q).modulate(offset=[1, 0, 0])
 
 
+@pytest.mark.slow  # the CLI's parallel of a tilt and a wrist is in the fast step
 def test_a_parallel_of_a_tilt_and_a_wrist_rotation_at_one_goal(tilt, wrist):
     """The wrist turned onto the tilt's goal: one chart, no re-learning, and the plan's
     rotation vector is exactly the weighted sum of the leaves' own."""
