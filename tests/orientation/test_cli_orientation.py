@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 from certificates.binding import seal
 from certificates.check import check_file
 from dmp import quaternion as qt
-from conftest import run_cli
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMOS = ROOT / "examples" / "demos"
@@ -260,7 +260,9 @@ def test_fuzzed_quaternion_demos_through_cdmp_learn_exit_0_or_2(tmp_path, capsys
         assert code in codes, (n, code, err)
         codes[code] += 1
         if code == 2:
-            assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+            errors = [ln for ln in err.strip().splitlines()
+                      if not ln.startswith("cdmp: warning: ")]
+            assert "Traceback" not in err and len(errors) == 1, err
             assert not (tmp_path / f"m{n}.json").exists()
         else:
             assert (tmp_path / f"m{n}.json").exists()
