@@ -66,6 +66,10 @@ def primitive_binding(prim, source: dict) -> dict:
 def orientation_primitive_binding(prim, source: dict) -> dict:
     """An orientation or pose primitive: its demo file's bytes and the learning parameters
     (the chart coordinates are computed floats), or a primitive file's content."""
+    if not hasattr(prim, "chart"):  # a position primitive: a part of a stacked pose
+        return primitive_binding(prim, source)
+    if "stacked" in source:  # its parts are bound as primitives of their own
+        return {"stacked": source["stacked"]}
     if "demo" in source:
         c = prim.chart
         return {"demo_sha256": source["demo_sha256"], "kind": c.kind,

@@ -34,10 +34,12 @@ from certificates.errors import InputError, warning_line
 from certificates.output import file_sha256
 from contraction.errors import PreconditionError
 from dmp import quaternion as qt
+from dmp.primitive import Primitive
 
 KINDS = ("orientation", "pose")
 MOTIONS = ("discrete", "rhythmic")
 PRIM_KEYS = {"kind", "motion", "demo", "learned", "period", "centre"}
+STACK_KEYS = {"kind", "position", "orientation"}
 MOD_KEYS = {"scale", "rotation", "time_scale", "offset"}
 PLACE_KEYS = {"weight", "t_offset", "window"}
 REGION_KEYS = {"geodesic_radius"}
@@ -63,11 +65,13 @@ def load_orientation_plan(src: str, base: Path, data: dict, params: dict):
     """(plan, primitives, sources, OrientationSpec) of a validated orientation spec."""
     sources: dict = {}
     prims = _primitives(src, base, data["primitives"], params, sources)
-    n_pos = {p.n_position for p in prims.values()}
+    n_pos = {p.n_position for n, p in prims.items() if n in _used(data["plan"])
+             and not isinstance(p, Primitive)}
     if len(n_pos) > 1:
-        raise InputError(src, "primitives", "expected only orientation or only pose "
-                         "primitives (a pose primitive holds both, learned from one pose demo)")
-    n_pos = n_pos.pop()
+        raise InputError(src, "primitives", "expected a plan of only orientation or only pose "
+                         "primitives (a pose holds both: learned from one pose demo, or "
+                         "{kind: pose, position: P, orientation: O})")
+    n_pos = n_pos.pop() if n_pos else 0  # none: the plan's leaves are refused below
     root = data["plan"]
     leaves: list = []
     tree = _tree(src, "plan", root, prims, None, leaves, n_pos)
@@ -99,17 +103,38 @@ def load_orientation_plan(src: str, base: Path, data: dict, params: dict):
     return plan, prims, sources, info
 
 
+def _used(node) -> set:
+    """The primitive names a plan's leaves name (whatever else is wrong with it)."""
+    if not isinstance(node, dict):
+        return set()
+    if isinstance(node.get("primitive"), str):
+        return {node["primitive"]}
+    kids = node.get("parallel", node.get("sequence"))
+    return set().union(*(_used(c) for c in kids)) if isinstance(kids, list) else set()
+
+
 def _primitives(src, base: Path, block, params, sources: dict) -> dict:
     from dmp.orientation import learn_orientation
     from dmp.orientation_io import load_orientation_demo, load_orientation_primitive
 
     if not isinstance(block, dict) or not block:
         raise InputError(src, "primitives", "expected a non-empty mapping name -> primitive")
-    out = {}
+    parts = {n: e for n, e in block.items() if isinstance(e, dict) and e.get("kind") in MOTIONS}
+    positions = {}
+    if parts:  # position primitives: the parts of stacked poses (their own loader)
+        from certificates.spec import _primitives as position_primitives
+
+        positions = position_primitives(src, base, parts, params, sources)
+    out, stacked = {}, []
     for name, entry in block.items():
         f = f"primitives.{name}"
+        if name in positions:
+            continue
         if not isinstance(name, str) or not name.isidentifier():
             raise InputError(src, f, "expected a primitive name made of letters, digits, _")
+        if isinstance(entry, dict) and ("position" in entry or "orientation" in entry):
+            stacked.append((name, entry))
+            continue
         v.check_keys(src, f, entry, PRIM_KEYS, {"kind"})
         kind = v.string(src, f"{f}.kind", entry["kind"], KINDS)
         motion = v.string(src, f"{f}.motion", entry.get("motion", "discrete"), MOTIONS)
@@ -159,7 +184,33 @@ def _primitives(src, base: Path, block, params, sources: dict) -> dict:
                              "centre": None if centre is None else [float(x) for x in centre]}
         object.__setattr__(prim.chart, "name", name)
         out[name] = prim
-    return out
+    for name, entry in stacked:  # after the orientations they name
+        out[name] = _stacked_pose(src, name, entry, positions, out, sources)
+    return {**positions, **out}
+
+
+def _stacked_pose(src, name, entry, positions, orientations, sources):
+    """``{kind: pose, position: P, orientation: O}``: one pose primitive from a 3-D
+    position primitive and an orientation primitive of the spec (`pose_primitive`)."""
+    from dmp.orientation import pose_primitive
+
+    f = f"primitives.{name}"
+    v.check_keys(src, f, entry, STACK_KEYS, STACK_KEYS)
+    v.string(src, f"{f}.kind", entry["kind"], ("pose",))
+    p = v.string(src, f"{f}.position", entry["position"])
+    o = v.string(src, f"{f}.orientation", entry["orientation"])
+    if p not in positions:
+        raise InputError(src, f"{f}.position", f"expected the name of a discrete or rhythmic "
+                         f"primitive of this spec, one of {sorted(positions)}, got {p!r}")
+    if o not in orientations or orientations[o].n_position:
+        raise InputError(src, f"{f}.orientation", f"expected the name of an orientation "
+                         f"primitive of this spec, got {o!r}")
+    try:
+        prim = pose_primitive(positions[p], orientations[o], name)
+    except InputError as err:
+        raise InputError(src, f"{f}.{err.field}", err.expected) from None
+    sources[name] = {"stacked": {"position": p, "orientation": o}}
+    return prim
 
 
 def _tree(src, f, node, prims, place, leaves, n_pos) -> dict:
@@ -186,6 +237,10 @@ def _tree(src, f, node, prims, place, leaves, n_pos) -> dict:
            "window": node.get("window"), "field": f}
     if kind == "primitive":
         name = node["primitive"]
+        if isinstance(name, str) and isinstance(prims.get(name), Primitive):
+            raise InputError(src, f"{f}.primitive", f"{name!r} is a position primitive: in an "
+                             "orientation or pose plan it enters as part of a pose, "
+                             "{kind: pose, position: " + name + ", orientation: ...}")
         if not isinstance(name, str) or name not in prims:
             raise InputError(src, f"{f}.primitive", f"expected one of {sorted(prims)}, got "
                              f"{name!r}")

@@ -248,6 +248,51 @@ def learn_orientation(t, q, kind: str = "discrete", centre=None, *, p=None, name
     return OrientationPrimitive(chart, centre, 0 if p is None else 3)
 
 
+#: Relative difference of two taus that still share one phase in `pose_primitive` (the
+#: durations of two demos of one recording, computed by subtraction, differ by rounding).
+SAME_TAU = 1e-9
+
+
+def pose_primitive(position: Primitive, orientation: OrientationPrimitive,
+                   name: str = "") -> OrientationPrimitive:
+    """A pose primitive from a position primitive (3-D) and an orientation primitive of
+    the same kind, tau, gains and basis: their two DMPs driven by one phase.
+
+    The chart primitive holds both weight blocks side by side. Its transformation systems
+    are decoupled per dimension and the two phases it replaces were one ODE (same kind,
+    tau and alpha_s or gamma), so its motion is exactly the two motions together.
+
+    Raises
+    ------
+    InputError
+        When they do not share the phase (the message names what differs).
+    """
+    src = name or "pose_primitive"
+    if not isinstance(position, Primitive) or position.n_dims != 3:
+        raise InputError(src, "position", "expected a 3-D position primitive")
+    if not isinstance(orientation, OrientationPrimitive) or orientation.n_position:
+        raise InputError(src, "orientation", "expected an orientation primitive (not a pose)")
+    o = orientation.chart
+    for what in ("kind", "alpha_z", "beta_z", "alpha_s", "gamma", "n_basis"):
+        a, b = getattr(position, what), getattr(o, what)
+        if a != b:
+            raise InputError(src, what, f"expected the same {what} for the position and the "
+                             f"orientation (one phase drives both), got {a} and {b}")
+    if abs(position.tau - o.tau) > SAME_TAU * max(position.tau, o.tau):
+        raise InputError(src, "tau", f"expected the same tau for the position and the "
+                         f"orientation (demos of one duration or period), got "
+                         f"{position.tau:.9g} s and {o.tau:.9g} s")
+    from dataclasses import replace
+
+    chart = replace(position, weights=np.hstack([position.weights, o.weights]),
+                    y0=np.concatenate([position.y0, o.y0]),
+                    yd0=np.concatenate([position.yd0, o.yd0]),
+                    goal=np.concatenate([position.goal, o.goal]),
+                    demo_hash=f"{position.demo_hash}+{o.demo_hash}", name=name or o.name,
+                    dims=POSITION_DIMS + CHART_DIMS)
+    return OrientationPrimitive(chart, orientation.centre, 3)
+
+
 def mean_orientation(q: np.ndarray, weights=None, iterations: int = 50) -> np.ndarray:
     """The Karcher mean of unit quaternions (P, 4), with optional weights (P,): the point
     where the (weighted) chart vectors of the samples average to zero, by fixed-point

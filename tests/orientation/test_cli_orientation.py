@@ -267,3 +267,66 @@ def test_fuzzed_quaternion_demos_through_cdmp_learn_exit_0_or_2(tmp_path, capsys
         else:
             assert (tmp_path / f"m{n}.json").exists()
     assert codes[0] >= 5 and codes[2] >= 5, codes
+
+
+def _reach_csv(d: Path) -> None:
+    """The positions of the pose demo alone, as a positional demo (t, x, y, z)."""
+    from dmp.orientation_io import load_orientation_demo
+
+    t, _, p = load_orientation_demo(DEMOS / "pose_tilt.csv")
+    np.savetxt(d / "reach.csv", np.column_stack([t, p]), delimiter=",", header="t,x,y,z",
+               comments="", fmt="%.12g")
+
+
+def test_a_pose_stacked_from_a_position_and_an_orientation_primitive(tmp_path, capsys):
+    """A position primitive and an orientation primitive sharing one phase are a pose: the
+    stacked one moves exactly as the pose learned from the one pose demo."""
+    from certificates.spec import load_dmp_spec
+    from dmp.orientation import chart_motion
+
+    _reach_csv(tmp_path)
+    stacked = _spec(tmp_path, "primitives:\n  reach: {kind: discrete, demo: reach.csv}\n"
+                              "  tilt: {kind: orientation, demo: pose_tilt.csv}\n"
+                              "  tool: {kind: pose, position: reach, orientation: tilt}\n"
+                              "plan: {primitive: tool, offset: [0.1, 0, 0]}\n", "stacked.yaml")
+    whole = _spec(tmp_path, "primitives:\n  tool: {kind: pose, demo: pose_tilt.csv}\n"
+                            "plan: {primitive: tool, offset: [0.1, 0, 0]}\n", "whole.yaml")
+    a = chart_motion(load_dmp_spec(stacked).plan, 1e-3, 3.0)
+    b = chart_motion(load_dmp_spec(whole).plan, 1e-3, 3.0)
+    assert np.abs(a.v - b.v).max() < 1e-9 and np.abs(a.p - b.p).max() < 1e-9
+    code, _, err = run_cli(capsys, "verify", str(stacked), "-o", str(tmp_path / "c.json"))
+    assert code == 0, err
+    assert check_file(tmp_path / "c.json", stacked).status == "valid"
+    # editing a part (the position demo) makes the pose's certificate stale
+    text = (tmp_path / "reach.csv").read_text().replace("0.45,", "0.46,", 1)
+    (tmp_path / "reach.csv").write_text(text)
+    assert check_file(tmp_path / "c.json", stacked).status == "stale"
+
+
+STACK_ERRORS = {
+    "different durations": ("  tilt: {kind: orientation, demo: short.csv}\n", "tool.tau"),
+    "a rhythmic orientation": ("  tilt: {kind: orientation, motion: rhythmic, "
+                               "demo: wrist_period.csv}\n", "tool.kind"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(STACK_ERRORS))
+def test_a_stacked_pose_needs_one_phase(tmp_path, capsys, name):
+    _reach_csv(tmp_path)
+    lines = (DEMOS / "pose_tilt.csv").read_text().splitlines()
+    (tmp_path / "short.csv").write_text("\n".join(lines[:300]) + "\n")
+    tilt, field = STACK_ERRORS[name]
+    spec = _spec(tmp_path, "primitives:\n  reach: {kind: discrete, demo: reach.csv}\n" + tilt +
+                 "  tool: {kind: pose, position: reach, orientation: tilt}\n"
+                 "plan: {primitive: tool}\n")
+    code, _, err = run_cli(capsys, "verify", str(spec))
+    assert code == 2 and f"primitives.{field}" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_position_part_is_not_a_leaf_of_a_pose_plan(tmp_path, capsys):
+    _reach_csv(tmp_path)
+    spec = _spec(tmp_path, "primitives:\n  reach: {kind: discrete, demo: reach.csv}\n"
+                           "  tilt: {kind: orientation, demo: pose_tilt.csv}\n"
+                           "plan: {primitive: reach}\n")
+    code, _, err = run_cli(capsys, "verify", str(spec))
+    assert code == 2 and "plan.primitive" in err and "part of a pose" in err
