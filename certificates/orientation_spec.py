@@ -215,12 +215,9 @@ def _stacked_pose(src, name, entry, positions, orientations, sources):
 
 def _tree(src, f, node, prims, place, leaves, n_pos) -> dict:
     """The plan as nested dicts with validated values; leaves as `OrientationNode`s."""
-    kinds = [k for k in ("primitive", "parallel", "sequence") if isinstance(node, dict)
-             and k in node]
-    if not isinstance(node, dict) or len(kinds) != 1:
-        raise InputError(src, f, "expected a mapping with exactly one of 'primitive', "
-                         "'parallel', 'sequence'")
-    kind = kinds[0]
+    from certificates.spec import node_kind
+
+    kind = node_kind(src, f, node)
     allowed = {kind} | PLACE_KEYS | MOD_KEYS | ({"centre"} if place is None else set())
     if "rotation_deg" in node:
         raise InputError(src, f"{f}.rotation_deg", "only for 2-D movements: turn an "

@@ -194,14 +194,19 @@ def _primitives(src, base: Path, block, params, sources: dict) -> dict:
     return out
 
 
-def _node(src, f, node, prims, place):
-    """One plan node. `place` is "parallel", "sequence" or None (the root)."""
+def node_kind(src, f, node) -> str:
+    """"primitive", "parallel" or "sequence": the one a plan node's mapping names."""
     kinds = [k for k in ("primitive", "parallel", "sequence") if isinstance(node, dict)
              and k in node]
     if not isinstance(node, dict) or len(kinds) != 1:
         raise InputError(src, f, "expected a mapping with exactly one of 'primitive', "
                          "'parallel', 'sequence'")
-    kind = kinds[0]
+    return kinds[0]
+
+
+def _node(src, f, node, prims, place):
+    """One plan node. `place` is "parallel", "sequence" or None (the root)."""
+    kind = node_kind(src, f, node)
     allowed = {kind} | PLACE_KEYS | MOD_KEYS
     v.check_keys(src, f, node, allowed)
     if "weight" in node and place != "parallel":

@@ -471,8 +471,8 @@ class CdmpOrientationRollout(_Orientation):
     """`dmp.orientation.rollout_orientation(node, dt, t_end)` of a certified primitive,
     warm (certificate and compiled rollout memoised): the chart's open loop, then Exp to
     quaternions and the angular velocity. The node (`prim.modulate()`) is made once and
-    kept: the orientation certificate is memoised per node object, and a primitive passed
-    itself would be a new node, certified again (0.17 s), at every call."""
+    kept (the orientation certificate is memoised by content, so a primitive passed itself
+    would find it too, after building its chart's key)."""
 
     name = "cdmp rollout_orientation() end to end"
 
