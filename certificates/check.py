@@ -188,9 +188,9 @@ def _check_dmp(doc, spec_path: Path, v: Verdict) -> None:
     opts = options_from_spec(spec_path)
     now = dmp_binding(spec, opts)
     if now != doc["binding"]:
-        changed = [k for k in ("plan", "primitives", "options") if now.get(k) !=
-                   doc["binding"].get(k)]
-        if ("plan" in changed or "options" in changed) and \
+        changed = [k for k in ("plan", "primitives", "options", "orientation") if now.get(k)
+                   != doc["binding"].get(k)]
+        if ("plan" in changed or "options" in changed or "orientation" in changed) and \
                 _sha256(spec_path) == doc.get("spec_sha256"):
             raise _Invalid("the certificate's binding does not match its unchanged spec "
                            f"({', '.join(changed)} edited)")
@@ -200,6 +200,8 @@ def _check_dmp(doc, spec_path: Path, v: Verdict) -> None:
         v.reasons.append("changed since certification: " + ", ".join(changed) +
                          (f" (primitives {sorted(prims)})" if prims else ""))
         return
+    if doc.get("claim_rate") is not None or doc.get("claim_holds") is not None:
+        raise _Invalid("a DMP certificate carries no claim (claim_rate, claim_holds)")
     plan, stored = spec.plan, doc
     if spec.orientation is not None:  # the ball first (cheap to refuse), then the chart
         stored = _check_so3(doc, spec, v)
@@ -227,8 +229,11 @@ def _check_so3(doc, spec, v: Verdict) -> dict:
     """
     import math
 
+    import numpy as np
+
     from dmp.orientation import CUT_MARGIN
     from dmp.orientation_certify import METHOD, invariance_bound
+    from dmp.orientation_plan import SAME_CENTRE
 
     info = spec.orientation
     kids = doc.get("children") or []
@@ -240,9 +245,21 @@ def _check_so3(doc, spec, v: Verdict) -> dict:
     so3 = region.get("so3") if isinstance(region, dict) else None
     if not isinstance(so3, dict) or set(so3) != {"centre", "geodesic_radius"}:
         raise _Invalid("region.so3 must hold exactly the centre and the geodesic radius")
-    if so3["centre"] != [float(x) for x in info.centre]:
-        raise _Invalid("region.so3.centre is not the plan's chart centre")
     rho = so3["geodesic_radius"]
+    # the centre is a computed float (a rhythmic one a Karcher mean, through libm): another
+    # machine may differ in the last bits. The stated ball around the stated centre holds
+    # if the motion stays within rho - d of the rebuilt centre, d their angle (padded)
+    centre = so3["centre"]
+    if not isinstance(centre, list) or len(centre) != 4 or not all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            for x in centre) or abs(math.fsum(x * x for x in centre) - 1) > 1e-9:
+        raise _Invalid("region.so3.centre is not a unit quaternion")
+    from dmp import quaternion as qt
+
+    d = float(qt.angle(qt.multiply(np.asarray(centre, float), qt.conjugate(info.centre))))
+    if not d <= SAME_CENTRE:
+        raise _Invalid(f"region.so3.centre is {d:.3g} rad from the plan's chart centre")
+    d = Fraction(d) + Fraction(1, 10**12)
     if isinstance(rho, bool) or not isinstance(rho, int | float) or not 0 < rho < math.pi - \
             CUT_MARGIN:
         raise _Invalid(f"geodesic radius {str(rho)[:40]} is not in (0, pi - {CUT_MARGIN:g}): the "
@@ -258,12 +275,16 @@ def _check_so3(doc, spec, v: Verdict) -> dict:
     bound, how = invariance_bound(spec.plan)
     if bound is None:
         raise _Invalid(f"forward invariance of the ball does not re-prove: {how}")
-    if not bound <= Fraction(rho):
+    if not bound + d <= Fraction(rho):
         raise _Invalid(f"the motion is proven to stay within {float(bound):.9g} rad of the "
                        f"centre, not within the stated radius {rho}")
     stored = (doc.get("extra") or {}).get("invariance_bound")
     if not isinstance(stored, str) or _frac(stored) < bound * (1 - Fraction(1, 10**6)):
         raise _Invalid("the stored invariance bound is below the re-proven one")
+    if _frac(stored) > Fraction(rho):
+        raise _Invalid("the stored invariance bound is beyond the stated ball")
+    if chart.get("status") != "certified":
+        raise _Invalid("the chart certificate does not say certified")
     v.checks.append(f"geodesic ball of {rho:.6g} rad < pi around the chart centre: the motion "
                     f"stays within {float(bound):.6g} rad, re-proven ({how.split(':')[0]})")
     return chart
@@ -294,6 +315,8 @@ class _DMPContext:
         from dmp.combine import Modulated, Parallel
 
         self.n_nodes += 1
+        if stored.get("status") != "certified":  # a certified tree says so at every node
+            raise _Invalid(f"a node of the tree says {str(stored.get('status'))[:40]!r}")
         kids = stored.get("children") or []
         shared = ("shared", self.structure.A, self.tau)
         if isinstance(node, Modulated):

@@ -146,8 +146,9 @@ def _ball_text(so3: dict, n_position: int) -> str:
     what = "the orientation" if n_position == 0 else "the orientation of the pose"
     return (f"{what} stays in the geodesic ball of {so3['geodesic_radius']:.6g} rad "
             f"({math.degrees(so3['geodesic_radius']):.4g} deg) around [{c}] (w, x, y, z), "
-            f"proven: at most {decimal_above(so3['invariance_bound'], 6)} rad; the chart Log "
-            "is a diffeomorphism there (radius < pi)")
+            f"proven for the motion (the ODE's solution): at most "
+            f"{decimal_above(so3['invariance_bound'], 6)} rad; the chart Log is a "
+            "diffeomorphism there (radius < pi); cdmp rollout refuses RK4 samples outside it")
 
 
 def _has_sequence(node) -> bool:

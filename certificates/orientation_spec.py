@@ -86,7 +86,7 @@ def load_orientation_plan(src: str, base: Path, data: dict, params: dict):
         with np.errstate(over="ignore", invalid="ignore"):
             chart = chart.modulate(rotation=R)
         centre = qt.multiply(qt.from_matrix(rot), centre)
-    if tree["kind"] != "primitive" and tree["t_offset"]:
+    if tree["t_offset"]:  # the root starts late (a leaf, or a group)
         chart = chart.shifted(tree["t_offset"])
     from dmp.orientation_plan import OrientationPlan
 
@@ -97,9 +97,12 @@ def load_orientation_plan(src: str, base: Path, data: dict, params: dict):
         v.check_keys(src, "region", data["region"], REGION_KEYS, REGION_KEYS)
         radius = v.number(src, "region.geodesic_radius", data["region"]["geodesic_radius"],
                           lo=0, lo_open=True)
+    # the centre as the spec gives it (a computed one is derived from what is bound)
+    given = [float(x) for x in _quaternion(src, "plan.centre", root["centre"])] \
+        if isinstance(root, dict) and "centre" in root else None
     info = OrientationSpec(plan.centre, n_pos, radius,
-                           {"centre": [float(x) for x in plan.centre], "n_position": n_pos,
-                            "plan": binding, "radius": radius})
+                           {"centre": given, "n_position": n_pos, "plan": binding,
+                            "radius": radius})
     return plan, prims, sources, info
 
 
@@ -268,6 +271,10 @@ def _mods(src, f, node, n_pos, *, leaf: bool, root: bool) -> dict:
             val = v.number(src, f"{f}.{key}", node[key])
             if val <= 0:
                 raise PreconditionError(src, f"{f}.{key}", f"expected a number > 0, got {val:g}")
+            if key == "time_scale":
+                from certificates.spec import check_time_scale
+
+                check_time_scale(src, f"{f}.{key}", val)
             out[key] = val
     if "scale" in out and n_pos:
         raise InputError(src, f"{f}.scale", "not on poses: positions and rotation angles "

@@ -369,7 +369,7 @@ def _region_lines(doc, problem, is_dmp) -> list:
         return _general_region_lines(doc, problem)
     try:
         return _dmp_region_lines(doc)
-    except (TypeError, ValueError):  # an odd region is shown as stored, not fatal
+    except (TypeError, ValueError, KeyError):  # an odd region is shown as stored, not fatal
         return [str(doc.get("region"))[:200]]
 
 

@@ -136,8 +136,7 @@ def _orientation_primitive_spec(path: Path) -> DMPSpec:
     object.__setattr__(prim.chart, "name", name)
     node = prim.modulate()
     info = OrientationSpec(node.centre, prim.n_position, None,
-                           {"centre": [float(x) for x in node.centre],
-                            "n_position": prim.n_position, "radius": None,
+                           {"centre": None, "n_position": prim.n_position, "radius": None,
                             "plan": {"primitive": name}})
     return DMPSpec(str(path), node, {name: prim}, {name: {"learned": str(path)}},
                    orientation=info)
@@ -278,6 +277,7 @@ def _modulated_checked(src, f, node, target):
     for name, val in (("scale", scale), ("time_scale", k)):
         if val <= 0:
             raise PreconditionError(src, f"{f}.{name}", f"expected a number > 0, got {val:g}")
+    check_time_scale(src, f"{f}.time_scale", k)
     if "rotation_deg" in node and "rotation" in node:
         raise InputError(src, f"{f}.rotation", "give either rotation_deg (2-D) or rotation "
                          "(a matrix), not both")
@@ -295,6 +295,17 @@ def _modulated_checked(src, f, node, target):
         offset = v.number_list(src, f"{f}.offset", node["offset"], length=n)
     with _composing(src, f):
         return target.modulate(scale=scale, rotation=R, time_scale=k, offset=offset)
+
+
+#: A time scale outside this range is a typo (a 1 s movement lasting 11 days, or 1 us):
+#: beyond it the proofs' exact arithmetic overflows floats.
+TIME_SCALE_RANGE = (1e-6, 1e6)
+
+
+def check_time_scale(src, field, k) -> None:
+    lo, hi = TIME_SCALE_RANGE
+    if not lo <= k <= hi:
+        raise InputError(src, field, f"expected a time scale in [{lo:g}, {hi:g}], got {k:g}")
 
 
 @contextmanager

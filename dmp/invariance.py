@@ -212,6 +212,11 @@ TOLERANCE = 1e-2
 KERNEL_SPAN = 40.0
 #: At most this many steps (the step is not refined beyond it; the bound stays sound).
 MAX_STEPS = 60000
+#: The first, coarse pass is refused beyond this many steps (its step is the largest
+#: allowed, so a longer span means a start or a window edge far out in time).
+FIRST_PASS_STEPS = 4 * MAX_STEPS
+#: Below this size of the nominal motion (in the plan's units) steps are not refined.
+ABSOLUTE_FLOOR = 1e-12
 #: The tail's slope bound on [0, s(T)] is taken over this many cells (min with the global).
 TAIL_CELLS = 64
 #: The model's input is compared with the graph's at these phases (consistency only).
@@ -396,13 +401,21 @@ def position_bound(node, centre=None, horizon: float | None = None, *,
     T = horizon if horizon is not None else \
         model.t_last + (math.log(1e2) / float(r_min) if r_min else 0.0)
     T = max(T, model.t_last)
+    span = T + (float(PERIODIC_SPAN / model.lam) + 2 * math.pi / min(
+        (lf.omega for lf in model.leaves if lf.kind == "rhythmic"), default=math.inf)
+        if any(lf.kind == "rhythmic" for lf in model.leaves) else 0.0)
+    if span / h > FIRST_PASS_STEPS:  # e.g. a leaf started at t = 1e6: memory, not proof
+        return _none(f"the stepped span ({span:.6g} s at steps of {h:.3g} s) needs more "
+                     f"than {FIRST_PASS_STEPS} steps")
     try:
         best = _pass(model, c, h, T)
     except BeyondRange as err:
         return _none(str(err))
     for _ in range(3 if step is None or horizon is None else 0):
         # refine: the Lipschitz part grows like h, the tail excess like s(T) = e^{-r T}
-        scale = max(best.parts["nominal"], 1e-300)
+        # a motion of (nearly) zero size needs no relative refinement: below 1e-12 (m or
+        # rad) the floor keeps the passes from chasing rounding with ever smaller steps
+        scale = max(best.parts["nominal"], ABSOLUTE_FLOOR)
         h2, T2 = h, T
         if step is None and best.parts["lipschitz"] > tolerance * scale:
             h2 = _dyadic_below(h * tolerance * scale / best.parts["lipschitz"])
@@ -857,8 +870,9 @@ def _pass(model: _Model, c: np.ndarray, h: float, T: float) -> InvarianceBound:
     if rhythmic:
         span = float_above(Fraction(PERIODIC_SPAN) / lam)
         period = _upper(2 * arb.pi() / _arb(rhythmic[0].omega))
-        K = max(1, math.ceil((T + span + period) / h))
-        kS = math.floor((T + span) / h)  # the stepped period: steps kS..K-1
+        # exact sums: (K - kS) h >= period must hold, not only to rounding
+        K = max(1, math.ceil((Fraction(T) + Fraction(span) + Fraction(period)) / hq))
+        kS = math.floor((Fraction(T) + Fraction(span)) / hq)  # the stepped period: kS..K-1
     else:
         K = max(1, kT)
         kS = K

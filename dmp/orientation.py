@@ -111,12 +111,16 @@ class OrientationPrimitive:
     def from_dict(cls, d, source: str = "orientation primitive") -> OrientationPrimitive:
         if not isinstance(d, dict) or d.get("format") != FORMAT:
             raise InputError(source, "format", f"expected {FORMAT!r}")
-        if d.get("version") != FORMAT_VERSION:
+        version = d.get("version")
+        if type(version) is not int or version != FORMAT_VERSION:  # not True, not 1.0
             raise InputError(source, "version", f"expected {FORMAT_VERSION}")
         n_pos = d.get("n_position", 0)
-        if n_pos not in (0, 3):
+        if type(n_pos) is not int or n_pos not in (0, 3):
             raise InputError(source, "n_position", "expected 0 (orientation) or 3 (pose)")
-        chart = primitive_from_dict(d.get("chart"), source)
+        try:
+            chart = primitive_from_dict(d.get("chart"), source)
+        except InputError as err:  # its fields are the chart's
+            raise InputError(source, f"chart.{err.field}", err.expected) from None
         if chart.n_dims != n_pos + 3:
             raise InputError(source, "chart.weights", f"expected {n_pos + 3} dimensions")
         return cls(chart, _unit(d.get("centre"), source, "centre"), n_pos)

@@ -53,6 +53,8 @@ def invariance_bound(node) -> tuple[Fraction | None, str]:
         return _invariance_bound(node, position_bound)
     except BeyondRange as err:
         return None, f"a bound of the proof is out of range: {err}"
+    except (OverflowError, ZeroDivisionError) as err:  # e.g. a time scale of 1e-300
+        return None, f"a number of the proof is out of range ({type(err).__name__}: {err})"
 
 
 def _invariance_bound(node, position_bound):
@@ -211,10 +213,11 @@ def certify_orientation(node, radius: float | None = None, opts=None,
     region = {"so3": {"centre": [float(x) for x in node.centre]}}
     if radius is not None:
         region["so3"]["geodesic_radius"] = float(radius)
-        if not radius < math.pi:
-            return _refused(region, f"the region's geodesic radius {radius:g} rad reaches the "
-                                    "cut locus (pi), where Log is not a diffeomorphism: no "
-                                    "chart holds the claim")
+        if not radius < math.pi - CUT_MARGIN:  # the checker's rule, said up front
+            return _refused(region, f"the region's geodesic radius {radius:.9g} rad reaches "
+                                    f"the cut locus (pi, less a margin of {CUT_MARGIN:g}), "
+                                    "where Log is not a diffeomorphism: no chart holds the "
+                                    "claim")
     chart_cert = certify(node.chart_node(), opts, progress=progress)
     if not chart_cert.certified:
         return _refused(region, f"chart: {chart_cert.reason}", [chart_cert])
@@ -224,10 +227,15 @@ def certify_orientation(node, radius: float | None = None, opts=None,
     if radius is None:
         radius = float(decimal_above(bound * (1 + RADIUS_MARGIN), 6))
         region["so3"]["geodesic_radius"] = radius
-    if not bound <= Fraction(radius) or not bound < math.pi - CUT_MARGIN:
+    if not bound < math.pi - CUT_MARGIN:
         return _refused(region, f"invariance: the motion is proven to stay within "
-                                f"{float(bound):.6g} rad of its centre, not within {radius:g} "
-                                "rad (< pi)", [chart_cert])
+                                f"{float(bound):.6g} rad of its centre, which reaches the cut "
+                                f"locus (pi, less a margin of {CUT_MARGIN:g}): no ball below pi "
+                                "is proven", [chart_cert])
+    if not bound <= Fraction(radius):
+        return _refused(region, f"invariance: the motion is proven to stay within "
+                                f"{float(bound):.9g} rad of its centre, not within the "
+                                f"region's {radius:.9g} rad", [chart_cert])
     region.update(chart_cert.region)
     return Certificate(
         property=chart_cert.property, status=CERTIFIED, rate=chart_cert.rate,
@@ -241,7 +249,8 @@ def certify_orientation(node, radius: float | None = None, opts=None,
 
 
 def _refused(region, reason, children=()) -> Certificate:
-    return Certificate(property="contraction", status=NOT_CERTIFIED, region=region,
+    prop = children[0].property if children else "contraction"  # the chart's, if known
+    return Certificate(property=prop, status=NOT_CERTIFIED, region=region,
                        method=METHOD, reason=reason, children=list(children))
 
 

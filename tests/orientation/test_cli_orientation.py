@@ -67,7 +67,8 @@ def test_verify_json_states_the_ball_and_check_accepts_it(tilt_cert, capsys):
 
 
 def test_a_ball_reaching_the_cut_locus_is_not_certified(tmp_path, capsys):
-    for rho, why in ((math.pi, "cut locus"), (3.5, "cut locus"), (0.3, "invariance")):
+    for rho, why in ((math.pi, "cut locus"), (3.5, "cut locus"), (3.1415, "cut locus"),
+                     (0.3, "invariance")):
         spec = _spec(tmp_path, "primitives:\n  tilt: {kind: orientation, demo: pose_tilt.csv}\n"
                                f"plan: {{primitive: tilt}}\nregion: {{geodesic_radius: {rho}}}\n")
         code, out, _ = run_cli(capsys, "verify", str(spec), "--json")
@@ -96,6 +97,14 @@ TAMPERS = {
     "root made a plain DMP node": lambda d: d.update(method="theorem:parallel_combination"),
     "chart child doubled": lambda d: d.update(children=d["children"] * 2),
     "chart rate": lambda d: d["children"][0].update(rate={"exact": "1000", "float": 1000.0}),
+    "bound beyond the ball": lambda d: d["extra"].update(invariance_bound="7"),
+    "a claim added": lambda d: d.update(claim_rate={"exact": "100", "float": 100.0},
+                                        claim_holds=True),
+    "chart says not certified": lambda d: d["children"][0].update(status="not certified"),
+    "binding's orientation edited": lambda d: (
+        d["binding"]["orientation"].update(n_position=3),
+        d.update(binding_hash=__import__("certificates.binding").binding.binding_hash(
+            d["binding"]))),
 }
 
 
@@ -212,6 +221,7 @@ BAD_SPECS = {
     "unknown region key": ("plan: {primitive: a}\nregion: {box: {}}\n", "region.box"),
     "radius a string": ("plan: {primitive: a}\nregion: {geodesic_radius: big}\n",
                         "region.geodesic_radius"),
+    "time scale 1e-300": ("plan: {primitive: a, time_scale: 1.0e-300}\n", "plan.time_scale"),
 }
 
 
@@ -330,3 +340,15 @@ def test_a_position_part_is_not_a_leaf_of_a_pose_plan(tmp_path, capsys):
                            "plan: {primitive: reach}\n")
     code, _, err = run_cli(capsys, "verify", str(spec))
     assert code == 2 and "plan.primitive" in err and "part of a pose" in err
+
+
+@pytest.mark.parametrize("edit", [{"n_position": 3.0}, {"n_position": True}, {"version": True}])
+def test_primitive_files_with_numbers_of_the_wrong_type_exit_2(tmp_path, capsys, edit):
+    code, _, err = run_cli(capsys, "learn", str(DEMOS / "pose_tilt.csv"), "--kind", "pose",
+                           "--n-basis", "10", "-o", str(tmp_path / "p.json"))
+    assert code == 0, err
+    doc = json.loads((tmp_path / "p.json").read_text())
+    doc.update(edit)
+    (tmp_path / "p.json").write_text(json.dumps(doc))
+    code, _, err = run_cli(capsys, "verify", str(tmp_path / "p.json"))
+    assert code == 2 and next(iter(edit)) in err and "Traceback" not in err

@@ -3,6 +3,8 @@ kept as tests: bounded work on nasty bases, and coarse demos through the cut loc
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,8 @@ from contraction.errors import InputError
 from dmp import basis
 from dmp import quaternion as qt
 from dmp.orientation import learn_orientation
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize("n_basis, alpha_s", [(3, 15.0), (10, 60.0)])
@@ -58,3 +62,35 @@ def test_a_coarsely_sampled_turn_through_the_cut_locus_is_refused():
     with pytest.raises(InputError, match="within 0.25 rad of each other"):
         learn_orientation(np.arange(4.0), q, "discrete", centre=np.array([1.0, 0, 0, 0]),
                           n_basis=2)
+
+
+# --- the second review (issue #16's specs and checker) ---------------------------------------
+def test_a_far_start_or_a_zero_motion_costs_bounded_work():
+    """A leaf started at t = 1e6 ran the enclosure out of memory; a plan of zero weights
+    refined its steps without end. Now: a reason at once, and a bound at once."""
+    import dmp
+    from dmp.invariance import position_bound
+    from dmp.io import load_demo
+
+    t, y = load_demo(ROOT / "examples" / "demos" / "A.csv")
+    A = dmp.learn(t, y, "discrete", n_basis=20)
+    far = position_bound(dmp.parallel([A.modulate().shifted(1e6)], [1.0]))
+    assert far.bound is None and "steps" in far.reason
+    zero = position_bound(dmp.parallel([A.modulate(), A.modulate()], [0.0, 0.0]))
+    assert zero.bound is not None and zero.bound < 1e-100
+
+
+def test_a_root_leaf_starts_at_its_t_offset(tmp_path):
+    """The root primitive's t_offset was bound but not applied."""
+    from certificates.spec import load_dmp_spec
+    from dmp.orientation import chart_motion
+
+    (tmp_path / "pose_tilt.csv").write_bytes((ROOT / "examples/demos/pose_tilt.csv").read_bytes())
+    moves = []
+    for off in (0.0, 5.0):
+        (tmp_path / "s.yaml").write_text(
+            "primitives:\n  tilt: {kind: orientation, demo: pose_tilt.csv}\n"
+            f"plan: {{primitive: tilt, t_offset: {off}}}\n")
+        tr = chart_motion(load_dmp_spec(tmp_path / "s.yaml").plan, 1e-3, 6.0)
+        moves.append(np.linalg.norm(tr.v[1000] - tr.v[0]))
+    assert moves[0] > 0.1 and moves[1] < 0.01, moves  # held (up to its drift) until 5 s
