@@ -61,6 +61,7 @@ def test_gate_in_parallel_agrees(lib):
     assert serial == parallel
 
 
+@pytest.mark.slow  # a cluster's start-up; the process pool is tested in the fast step
 def test_gate_on_a_dask_local_cluster(lib):
     distributed = pytest.importorskip("distributed")
     (lib / "primitives" / "L.cert.json").unlink()

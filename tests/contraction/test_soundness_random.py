@@ -59,6 +59,7 @@ def bump_system(n, h, s, x0):
     return make_system(ca.vertcat(*f), x)
 
 
+@pytest.mark.slow  # 30 interval proofs, 14 s: the README step keeps its 5 minutes
 @settings(max_examples=30, deadline=None, derandomize=True)
 @given(st.integers(1, 3), st.floats(1.05, 3.0), st.floats(0.01, 0.1), st.floats(-0.9, 0.9))
 def test_narrow_unstable_strip_never_certified(n, h, s, c):
