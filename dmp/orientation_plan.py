@@ -84,16 +84,21 @@ def _in_one_chart(nodes, centre, where):
     nodes = [as_orientation_node(nd, where) for nd in nodes]
     if not nodes:
         raise ValueError(f"{where}: expected at least one node")
-    if any(isinstance(nd, OrientationPlan) for nd in nodes):
-        raise TypeError(f"{where}: nested orientation plans are not supported yet; combine "
-                        "the primitives in one level")
     n_pos = {nd.n_position for nd in nodes}
     if len(n_pos) != 1:
         raise ValueError(f"{where}: expected only orientation or only pose nodes")
     c = nodes[-1].centre if centre is None else _unit(centre, where, "centre")
     leaves, again = [], []
     for nd in nodes:
-        if qt.angle(qt.multiply(nd.centre, qt.conjugate(c))) <= SAME_CENTRE:
+        same = qt.angle(qt.multiply(nd.centre, qt.conjugate(c))) <= SAME_CENTRE
+        if isinstance(nd, OrientationPlan):  # a plan nests in a plan of its own chart
+            if not same:
+                raise ValueError(f"{where}: a nested orientation plan must share the outer "
+                                 "plan's centre (its leaves are written in its chart); pass "
+                                 "centre= to both, or combine its primitives in one level")
+            leaves.append(nd.chart)
+            again.extend(nd.relearned)
+        elif same:
             leaves.append(nd.chart_node())
         else:
             leaves.append(relearned_in_chart(nd, c).modulate().chart_node())

@@ -132,3 +132,21 @@ def test_demos_crossing_the_cut_locus_between_samples_are_refused():
     q = qt.exp(np.outer(ang, [0, 0, 1.0]))
     with pytest.raises(InputError, match="cut locus"):
         learn_orientation(t, q, centre=np.array([1.0, 0, 0, 0]))
+
+
+def test_a_plan_nests_in_a_plan_of_its_chart(tilt):
+    """An inner plan enters an outer one at its centre as its chart tree, exactly; at
+    another centre it is refused with the reason."""
+    from dmp.orientation import chart_motion
+
+    slower = tilt.modulate(time_scale=1.5)
+    inner = orientation_parallel([tilt, slower], [0.5, 0.5])
+    outer = orientation_sequence([inner, tilt], [0.0, 4.5], [(0, 0, 4.5, 5.0),
+                                                             (4.5, 5.0, math.inf, math.inf)])
+    a = chart_motion(outer, 1e-3, 4.0).v
+    b = chart_motion(inner, 1e-3, 4.0).v
+    assert np.abs(a - b).max() < 1e-12  # before the switch: the inner plan exactly
+    turned = orientation_parallel([tilt.modulate(rotation=qt.exp(np.array([0, 0, 0.3])))],
+                                  [1.0])
+    with pytest.raises(ValueError, match="share the outer"):
+        orientation_parallel([turned, tilt], [0.5, 0.5])
