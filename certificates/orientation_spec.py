@@ -79,7 +79,7 @@ def load_orientation_plan(src: str, base: Path, data: dict, params: dict):
         centre = _quaternion(src, "plan.centre", root["centre"])
     else:
         centre = leaves[-1].centre
-    chart, binding = _chart(src, tree, centre, root=True)
+    chart, binding = _chart(src, tree, centre)
     rot = tree["mods"].get("rotation")
     if tree["kind"] != "primitive" and rot is not None:  # the whole plan turns, centre too
         R = np.kron(np.eye(1 + (n_pos > 0)), rot)
@@ -314,7 +314,7 @@ def _quaternion(src, f, value) -> np.ndarray:
     return q if q[0] >= 0 else -q
 
 
-def _chart(src, tree, centre, root=False):
+def _chart(src, tree, centre):
     """(positional chart node, binding) of a tree in the chart at `centre`."""
     from dmp.orientation_plan import SAME_CENTRE, relearned_in_chart
 
