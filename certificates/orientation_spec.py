@@ -30,6 +30,7 @@ import numpy as np
 
 import dmp
 from certificates import validate as v
+from certificates.binding import _num
 from certificates.errors import InputError, warning_line
 from certificates.output import file_sha256
 from contraction.errors import PreconditionError
@@ -233,8 +234,9 @@ def _tree(src, f, node, prims, place, leaves, n_pos) -> dict:
     mods = _mods(src, f, node, n_pos, leaf=kind == "primitive", root=place is None)
     out = {"kind": kind, "mods": mods,
            "t_offset": v.number(src, f"{f}.t_offset", node.get("t_offset", 0.0)),
-           "weight": v.number(src, f"{f}.weight", node.get("weight", 1.0)),
-           "window": node.get("window"), "field": f}
+           "weight": v.number(src, f"{f}.weight", node.get("weight", 1.0)), "field": f}
+    if "window" in node:  # as written: `spec.sequence_timing` checks it
+        out["window"] = node["window"]
     if kind == "primitive":
         name = node["primitive"]
         if isinstance(name, str) and isinstance(prims.get(name), Primitive):
@@ -306,12 +308,9 @@ def _rotation(src, f, value) -> np.ndarray:
 
 
 def _quaternion(src, f, value) -> np.ndarray:
-    q = np.array(v.number_list(src, f, value, length=4))
-    if abs(np.linalg.norm(q) - 1) > 1e-6:
-        raise InputError(src, f, f"expected a unit quaternion [w, x, y, z] (norm 1 to 1e-6), "
-                         f"got norm {np.linalg.norm(q):.9g}")
-    q = q / np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
+    from dmp.orientation import _unit
+
+    return _unit(v.number_list(src, f, value, length=4), src, f)
 
 
 def _chart(src, tree, centre):
@@ -341,7 +340,9 @@ def _chart(src, tree, centre):
                                 zip(nodes, tree["children"], strict=True)], weights)
             binding = {"parallel": [k[1] for k in kids], "weights": weights}
         else:
-            offs, wins = _windows(src, f, tree["children"])
+            from certificates.spec import sequence_timing
+
+            offs, wins = sequence_timing(src, f, tree["children"])
             out = dmp.sequence(nodes, offs, wins)
             binding = {"sequence": [k[1] for k in kids],
                        "windows": [[_num(x) for x in w] for w in wins]}
@@ -351,31 +352,6 @@ def _chart(src, tree, centre):
         if group:
             out = out.modulate(**group)
     return out, {**binding, **_mods_binding(mods), "t_offset": tree["t_offset"]}
-
-
-def _windows(src, f, children):
-    from dmp.combine import check_window
-
-    offs = [c["t_offset"] for c in children]
-    wins = []
-    for i, c in enumerate(children):
-        if c["window"] is not None:
-            if not isinstance(c["window"], list):
-                raise InputError(src, f"{f}[{i}].window", "expected a list [t1, t2, t3, t4]")
-            wins.append(check_window(c["window"], f"{f}[{i}].window", src))
-        else:
-            end = offs[i + 1] if i + 1 < len(offs) else float("inf")
-            if end < offs[i]:
-                raise InputError(src, f"{f}[{i + 1}].t_offset", "expected t_offsets in "
-                                 "increasing order when windows are not given")
-            wins.append((offs[i], offs[i], end, end))
-    return offs, wins
-
-
-def _num(x):
-    from certificates.binding import _num as num
-
-    return num(x)
 
 
 def _mods_binding(mods) -> dict:

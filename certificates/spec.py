@@ -242,6 +242,12 @@ def _node(src, f, node, prims, place):
 
 
 def _sequence(src, f, children, nodes):
+    return dmp.sequence(nodes, *sequence_timing(src, f, children))
+
+
+def sequence_timing(src, f, children) -> tuple[list, list]:
+    """(t_offsets, windows) of a sequence's children (mappings with optional `t_offset`
+    and `window`), validated, with the default windows."""
     offs = [v.number(src, f"{f}[{i}].t_offset", c.get("t_offset", 0.0))
             for i, c in enumerate(children)]
     wins = []
@@ -257,7 +263,7 @@ def _sequence(src, f, children, nodes):
             if end < offs[i]:
                 raise InputError(src, f"{f}[{i + 1}].t_offset", "expected t_offsets in "
                                  "increasing order when windows are not given")
-    return dmp.sequence(nodes, offs, wins)
+    return offs, wins
 
 
 def _modulated(src, f, node, target, who):

@@ -363,8 +363,9 @@ def rollout_orientation(node, dt: float = 1e-3, t_end: float | None = None,
     """
     import warnings
 
+    from dmp import integrate
     from dmp.orientation_certify import orientation_certificate
-    from dmp.run import UncertifiedError, UncertifiedWarning, rollout
+    from dmp.run import UncertifiedError, UncertifiedWarning
 
     node = as_orientation_node(node, "dmp.orientation.rollout_orientation")
     if radius is not None and not radius > 0:  # a radius of pi or more: not certified
@@ -378,10 +379,9 @@ def rollout_orientation(node, dt: float = 1e-3, t_end: float | None = None,
         ball, compiled = math.pi - CUT_MARGIN, False
     else:
         raise UncertifiedError(f"not certified: {cert.reason}")
-    with warnings.catch_warnings():  # said once, above
-        warnings.simplefilter("ignore", UncertifiedWarning)
-        traj = rollout(node.chart_node(), dt, t_end, compiled=compiled,
-                       allow_uncertified=allow_uncertified, options=options)
+    # the orientation certificate holds the chart's (its child): `dmp.rollout` would look
+    # the chart up and prove it a second time
+    traj = integrate.rollout(node.chart_node(), dt, t_end, compiled=compiled)
     out = on_so3(node, traj.t, traj.y, traj.yd, traj.compiled)
     far = np.linalg.norm(out.v, axis=1)
     if far.max() >= ball:
@@ -448,7 +448,10 @@ def _unit(q, source, field) -> np.ndarray:
         a = np.asarray(q, float)
     except (TypeError, ValueError):
         raise InputError(source, field, "expected 4 numbers (w, x, y, z)") from None
-    if a.shape != (4,) or not np.all(np.isfinite(a)) or abs(np.linalg.norm(a) - 1) > 1e-6:
+    if a.shape != (4,) or not np.all(np.isfinite(a)):
         raise InputError(source, field, "expected a unit quaternion (w, x, y, z)")
+    if abs(np.linalg.norm(a) - 1) > 1e-6:
+        raise InputError(source, field, f"expected a unit quaternion (w, x, y, z; norm 1 to "
+                         f"1e-6), got norm {np.linalg.norm(a):.9g}")
     a = a / np.linalg.norm(a)
     return a if a[0] >= 0 else -a

@@ -635,19 +635,9 @@ class _Pose:
         return self.Q
 
 
-class CdmpPoseRollout(_Pose):
-    """`rollout_orientation(node, dt, t_end)` of a certified pose primitive (one 6-D chart
-    primitive: x, y, z, rx, ry, rz), warm: the chart's open loop, then Exp and omega. The
-    node (`prim.modulate()`) is made once and kept, as in `CdmpOrientationRollout`."""
-
-    name = "cdmp rollout_orientation() end to end"
-
-    def __init__(self, prim, dt, n_steps):
-        from dmp.orientation import rollout_orientation
-
-        self.f, self.prim, self.dt, self.t_end = rollout_orientation, prim.modulate(), dt, \
-            n_steps * dt
-        self.run()
+class CdmpPoseRollout(_Pose, CdmpOrientationRollout):
+    """`CdmpOrientationRollout` of a certified pose primitive (one 6-D chart primitive: x,
+    y, z, rx, ry, rz), keeping the positions too."""
 
     def run(self):
         traj = self.f(self.prim, self.dt, self.t_end)
